@@ -1,0 +1,1 @@
+"""Pure-Python numerical core: rig physics, control, trajectories and analysis (no ROS)."""

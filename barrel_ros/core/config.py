@@ -1,0 +1,345 @@
+"""Declarative, validated parameter sections loaded from YAML.
+
+Every physical or tuning parameter is a field of a frozen dataclass declared with :func:`spec`,
+which records its SI unit, valid range, source and description next to its default. One generic
+loader (:func:`build_section`) turns a YAML mapping into such a dataclass, converting labelled
+human units (``deg``, ``mm``, ``MPa``, ``L/min`` …) to SI and rejecting anything that is not a
+finite number inside the range, with a :class:`~barrel_ros.core.errors.ParameterError` naming the
+dotted key and the allowed range.
+
+A YAML entry is either a bare number (in the field's SI unit) or a mapping::
+
+    cap_area: {value: 1963.5, unit: mm^2, source: paper}
+
+Example:
+    >>> from dataclasses import dataclass
+    >>> @dataclass(frozen=True)
+    ... class Valve:
+    ...     rated_flow: float = spec(5e-4, 'm^3/s', (1e-6, 1e-2), 'paper', 'Rated flow')
+    >>> build_section(Valve, {'rated_flow': {'value': 30, 'unit': 'L/min'}}, 'valve').rated_flow
+    0.0005
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+from barrel_ros.core.errors import ConfigFileError, ParameterError
+
+T = TypeVar('T')
+
+#: Conversion of labelled human units to SI: unit -> (SI unit, factor). SI units map to themselves.
+UNIT_CONVERSIONS: dict[str, tuple[str, float]] = {
+    'deg': ('rad', math.pi / 180.0),
+    'deg/s': ('rad/s', math.pi / 180.0),
+    'mm': ('m', 1e-3),
+    'mm^2': ('m^2', 1e-6),
+    'mm/s': ('m/s', 1e-3),
+    'L': ('m^3', 1e-3),
+    'mL': ('m^3', 1e-6),
+    'mL/r': ('m^3/r', 1e-6),
+    'L/min': ('m^3/s', 1e-3 / 60.0),
+    'kPa': ('Pa', 1e3),
+    'MPa': ('Pa', 1e6),
+    'bar': ('Pa', 1e5),
+    'GPa': ('Pa', 1e9),
+    'cSt': ('m^2/s', 1e-6),
+    'Hz': ('rad/s', 2.0 * math.pi),
+    'ms': ('s', 1e-3),
+    'kN': ('N', 1e3),
+    '%': ('1', 1e-2),
+    'deg/s^2': ('rad/s^2', math.pi / 180.0),
+    'deg/s^3': ('rad/s^3', math.pi / 180.0),
+    # Controller gains quoted per degree or per 14-bit encoder count (2*pi/16384 rad).
+    'V/deg': ('V/rad', 180.0 / math.pi),
+    'V/(deg*s)': ('V/(rad*s)', 180.0 / math.pi),
+    'V*s/deg': ('V*s/rad', 180.0 / math.pi),
+    'V/count': ('V/rad', 16384.0 / (2.0 * math.pi)),
+    'V/(count*s)': ('V/(rad*s)', 16384.0 / (2.0 * math.pi)),
+    'V*s/count': ('V*s/rad', 16384.0 / (2.0 * math.pi)),
+}
+
+_META = 'barrel_ros'
+
+
+@dataclasses.dataclass(frozen=True)
+class ParamInfo:
+    """What :func:`spec` records about a parameter.
+
+    Attributes:
+        unit: SI unit of the stored value (``'1'`` for dimensionless).
+        low: Smallest allowed value (inclusive), in ``unit``.
+        high: Largest allowed value (inclusive), in ``unit``.
+        source: Where the default comes from (``paper``, ``estimate``, ``designed``, …).
+        description: One line saying what the parameter is.
+        integer: Whether the value must be a whole number.
+    """
+
+    unit: str
+    low: float
+    high: float
+    source: str
+    description: str
+    integer: bool = False
+
+
+def spec(
+    default: float,
+    unit: str,
+    valid: tuple[float, float],
+    source: str,
+    description: str,
+    *,
+    integer: bool = False,
+) -> Any:
+    """Declare a dataclass field holding a validated scalar parameter.
+
+    Args:
+        default: Default value in the SI ``unit``.
+        unit: SI unit string (``'1'`` for dimensionless).
+        valid: Inclusive ``(low, high)`` range in ``unit``.
+        source: Provenance of the default.
+        description: One-line description.
+        integer: Require a whole number (the field is then an ``int``).
+
+    Returns:
+        A :func:`dataclasses.field` carrying a :class:`ParamInfo` in its metadata.
+    """
+    low, high = valid
+    if not low <= default <= high:
+        msg = f'default {default} outside its own range [{low}, {high}] ({description})'
+        raise AssertionError(msg)
+    info = ParamInfo(unit, float(low), float(high), source, description, integer)
+    value = int(default) if integer else float(default)
+    return dataclasses.field(default=value, metadata={_META: info})
+
+
+def param_info(cls: type, name: str) -> ParamInfo:
+    """Return the :class:`ParamInfo` of field ``name`` of a spec'd dataclass ``cls``."""
+    for field in dataclasses.fields(cls):
+        if field.name == name:
+            return field.metadata[_META]  # type: ignore[no-any-return]
+    msg = f'{cls.__name__} has no parameter {name!r}'
+    raise KeyError(msg)
+
+
+def iter_params(cls: type) -> list[tuple[str, ParamInfo, Any]]:
+    """List ``(name, info, default)`` for every spec'd scalar field of ``cls``, in order."""
+    out = []
+    for field in dataclasses.fields(cls):
+        if _META in field.metadata:
+            out.append((field.name, field.metadata[_META], field.default))
+    return out
+
+
+def to_si(key: str, value: float, unit: str, si_unit: str) -> float:
+    """Convert ``value`` given in ``unit`` to ``si_unit``.
+
+    Raises:
+        ParameterError: If ``unit`` is neither ``si_unit`` nor a known alias of it.
+    """
+    if unit == si_unit:
+        return value
+    conv = UNIT_CONVERSIONS.get(unit)
+    if conv is None or conv[0] != si_unit:
+        allowed = [si_unit] + [u for u, (si, _) in UNIT_CONVERSIONS.items() if si == si_unit]
+        msg = f'unit {unit!r} cannot be converted to {si_unit!r}; use one of {allowed}'
+        raise ParameterError(key, msg)
+    return value * conv[1]
+
+
+def _number(key: str, raw: object, info: ParamInfo) -> float:
+    if isinstance(raw, bool) or not isinstance(raw, int | float):
+        msg = f'expected a number in {info.unit}, got {type(raw).__name__} {raw!r}'
+        raise ParameterError(key, msg)
+    value = float(raw)
+    if not math.isfinite(value):
+        raise ParameterError(key, f'must be finite, got {value}')
+    return value
+
+
+def parse_scalar(key: str, raw: object, info: ParamInfo) -> float:
+    """Validate one YAML entry (bare number or ``{value, unit, source}``) and return it in SI.
+
+    Raises:
+        ParameterError: On a wrong type, unknown unit, non-finite value or out-of-range value.
+    """
+    if isinstance(raw, Mapping):
+        unknown = set(raw) - {'value', 'unit', 'source', 'description'}
+        if unknown:
+            msg = f'unknown entries {sorted(unknown)}; allowed: value, unit, source, description'
+            raise ParameterError(key, msg)
+        if 'value' not in raw:
+            raise ParameterError(key, 'mapping has no "value"')
+        unit = raw.get('unit', info.unit)
+        if not isinstance(unit, str):
+            raise ParameterError(key, f'unit must be a string, got {unit!r}')
+        value = to_si(key, _number(key, raw['value'], info), unit, info.unit)
+    else:
+        value = _number(key, raw, info)
+    if info.integer and value != int(value):
+        raise ParameterError(key, f'must be a whole number, got {value}')
+    if not info.low <= value <= info.high:
+        msg = f'{value:g} {info.unit} is outside the allowed range [{info.low:g}, {info.high:g}]'
+        raise ParameterError(key, msg)
+    return value
+
+
+def build_section(cls: type[T], raw: object, prefix: str) -> T:
+    """Build the spec'd dataclass ``cls`` from a YAML mapping, defaults filling what is absent.
+
+    Nested dataclass fields (sections within sections) are built recursively; tuple-of-float
+    fields (for example accumulator lists) are validated element by element against the field's
+    :class:`ParamInfo`.
+
+    Args:
+        cls: A frozen dataclass whose fields were declared with :func:`spec` (or are dataclasses).
+        raw: The YAML mapping (``None`` means all defaults).
+        prefix: Dotted key of this section, used in error messages.
+
+    Returns:
+        An instance of ``cls``.
+
+    Raises:
+        ParameterError: On unknown keys or any invalid value, naming the dotted key.
+    """
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, Mapping):
+        raise ParameterError(prefix, f'expected a mapping, got {type(raw).__name__}')
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(raw) - set(fields))
+    if unknown:
+        msg = f'unknown keys {unknown}; known keys: {sorted(fields)}'
+        raise ParameterError(prefix, msg)
+    kwargs: dict[str, Any] = {}
+    for name, field in fields.items():
+        key = f'{prefix}.{name}' if prefix else name
+        if name not in raw:
+            continue
+        value = raw[name]
+        if _META in field.metadata:
+            info: ParamInfo = field.metadata[_META]
+            if isinstance(field.default, tuple):
+                kwargs[name] = _parse_vector(key, value, info)
+            else:
+                number = parse_scalar(key, value, info)
+                kwargs[name] = int(number) if info.integer else number
+        elif dataclasses.is_dataclass(field.type) or _is_dataclass_default(field):
+            sub_cls = _field_class(field)
+            kwargs[name] = build_section(sub_cls, value, key)
+        else:
+            kwargs[name] = value
+    instance = cls(**kwargs)
+    check = getattr(instance, 'validate', None)
+    if callable(check):
+        check(prefix)
+    return instance
+
+
+def vector_spec(
+    default: tuple[float, ...],
+    unit: str,
+    valid: tuple[float, float],
+    source: str,
+    description: str,
+) -> Any:
+    """Declare a tuple-of-floats field; every element is checked against ``valid``.
+
+    Args:
+        default: Default elements in SI ``unit``.
+        unit: SI unit of each element.
+        valid: Inclusive range of each element.
+        source: Provenance of the defaults.
+        description: One-line description.
+
+    Returns:
+        A :func:`dataclasses.field` for a ``tuple[float, ...]``.
+    """
+    info = ParamInfo(unit, float(valid[0]), float(valid[1]), source, description)
+    return dataclasses.field(default=tuple(float(v) for v in default), metadata={_META: info})
+
+
+def _parse_vector(key: str, raw: object, info: ParamInfo) -> tuple[float, ...]:
+    unit = info.unit
+    values = raw
+    if isinstance(raw, Mapping):
+        unit = raw.get('unit', info.unit)
+        values = raw.get('value')
+    if not isinstance(values, list | tuple) or not values:
+        raise ParameterError(key, f'expected a non-empty list of numbers in {info.unit}')
+    out = []
+    for i, item in enumerate(values):
+        out.append(parse_scalar(f'{key}[{i}]', {'value': item, 'unit': unit}, info))
+    return tuple(out)
+
+
+def _is_dataclass_default(field: dataclasses.Field[Any]) -> bool:
+    factory = field.default_factory
+    return factory is not dataclasses.MISSING and isinstance(factory, type) and (
+        dataclasses.is_dataclass(factory)
+    )
+
+
+def _field_class(field: dataclasses.Field[Any]) -> type:
+    factory = field.default_factory
+    if isinstance(factory, type):
+        return factory
+    msg = f'nested section {field.name} needs default_factory=<its dataclass>'
+    raise TypeError(msg)
+
+
+def load_yaml(path: str | Path) -> dict[str, Any]:
+    """Read a YAML file that must hold a mapping.
+
+    Raises:
+        ConfigFileError: If the file is missing, unreadable, malformed or not a mapping.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding='utf-8')
+    except OSError as err:
+        msg = f'{path}: cannot read the configuration file ({err.strerror}); check the path'
+        raise ConfigFileError(msg) from err
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        msg = f'{path}: malformed YAML: {err}'
+        raise ConfigFileError(msg) from err
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        msg = f'{path}: expected a mapping at the top level, got {type(data).__name__}'
+        raise ConfigFileError(msg)
+    return data
+
+
+def params_markdown(cls: type, prefix: str = '') -> str:
+    """Render a Markdown table (key, default, unit, range, source, description) of ``cls``."""
+    rows = ['| key | default | unit | valid range | source | description |', '|---|---|---|---|---|---|']
+    rows.extend(_markdown_rows(cls, prefix))
+    return '\n'.join(rows)
+
+
+def _markdown_rows(cls: type, prefix: str) -> list[str]:
+    rows = []
+    for field in dataclasses.fields(cls):
+        key = f'{prefix}.{field.name}' if prefix else field.name
+        if _META in field.metadata:
+            info: ParamInfo = field.metadata[_META]
+            default = field.default
+            shown = ', '.join(f'{v:g}' for v in default) if isinstance(default, tuple) else (
+                f'{default:g}')
+            rows.append(
+                f'| `{key}` | {shown} | {info.unit} | [{info.low:g}, {info.high:g}] | '
+                f'{info.source} | {info.description} |'
+            )
+        elif _is_dataclass_default(field):
+            rows.extend(_markdown_rows(_field_class(field), key))
+    return rows

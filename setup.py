@@ -1,0 +1,40 @@
+"""ament_python package definition for barrel_ros.
+
+Installed two ways:
+* ``colcon build`` on a ROS 2 Jazzy machine: ``setup.cfg`` puts the console scripts in
+  ``lib/barrel_ros`` where ``ros2 run`` looks for them;
+* ``scripts/setup.sh`` (PyPI only): ``pip install .`` into ``.venv``, then links
+  ``.venv/lib/barrel_ros/<exe>`` to the console scripts pip wrote in ``.venv/bin``.
+"""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'barrel_ros'
+
+# One table for every executable: `ros2 run barrel_ros <name>` and the console script agree.
+EXECUTABLES = {
+    'rig_report': 'barrel_ros.cli.rig_report:main',
+}
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(include=[PACKAGE, f'{PACKAGE}.*']),
+    package_data={PACKAGE: ['py.typed']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
+        (f'share/{PACKAGE}', ['package.xml']),
+        (f'share/{PACKAGE}/config', sorted(glob('config/*.yaml'))),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='barrel_ros maintainers',
+    maintainer_email='barrel-ros@example.com',
+    description='Electro-hydraulic barrel servo rig emulator, observer and sliding-mode control.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [f'{name} = {target}' for name, target in EXECUTABLES.items()],
+    },
+)
