@@ -1,0 +1,1 @@
+"""The rig emulator: parameters, linkage geometry, balancing, hydraulics and sampled I/O."""
