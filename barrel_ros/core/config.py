@@ -155,6 +155,13 @@ def to_si(key: str, value: float, unit: str, si_unit: str) -> float:
 
 
 def _number(key: str, raw: object, info: ParamInfo) -> float:
+    if isinstance(raw, str):
+        # PyYAML (YAML 1.1) reads exponents without a dot, such as 2e-5, as strings.
+        try:
+            raw = float(raw)
+        except ValueError:
+            msg = f'expected a number in {info.unit}, got the string {raw!r}'
+            raise ParameterError(key, msg) from None
     if isinstance(raw, bool) or not isinstance(raw, int | float):
         msg = f'expected a number in {info.unit}, got {type(raw).__name__} {raw!r}'
         raise ParameterError(key, msg)
@@ -322,7 +329,8 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
 
 def params_markdown(cls: type, prefix: str = '') -> str:
     """Render a Markdown table (key, default, unit, range, source, description) of ``cls``."""
-    rows = ['| key | default | unit | valid range | source | description |', '|---|---|---|---|---|---|']
+    rows = ['| key | default | unit | valid range | source | description |',
+            '|---|---|---|---|---|---|']
     rows.extend(_markdown_rows(cls, prefix))
     return '\n'.join(rows)
 
@@ -343,3 +351,35 @@ def _markdown_rows(cls: type, prefix: str) -> list[str]:
         elif _is_dataclass_default(field):
             rows.extend(_markdown_rows(_field_class(field), key))
     return rows
+
+
+def section_yaml_lines(instance: object, indent: int = 0) -> list[str]:
+    """Render a spec'd dataclass instance as YAML lines: each key with value, unit and source.
+
+    Each entry is preceded by a comment holding its description and valid range, so a file
+    written this way documents itself (this is how ``config/rig.yaml`` is produced).
+    """
+    pad = ' ' * indent
+    lines: list[str] = []
+    for field in dataclasses.fields(instance):  # type: ignore[arg-type]
+        value = getattr(instance, field.name)
+        if _META in field.metadata:
+            info: ParamInfo = field.metadata[_META]
+            lines.append(f'{pad}# {info.description} [{info.low:g}, {info.high:g}] {info.unit}')
+            shown = f'[{", ".join(_yaml_number(v) for v in value)}]' if isinstance(
+                value, tuple) else _yaml_number(value)
+            lines.append(f'{pad}{field.name}: {{value: {shown}, unit: "{info.unit}", '
+                         f'source: {info.source}}}')
+        elif dataclasses.is_dataclass(value):
+            lines.append(f'{pad}{field.name}:')
+            lines.extend(section_yaml_lines(value, indent + 2))
+    return lines
+
+
+def _yaml_number(value: float) -> str:
+    """Format a number so that YAML 1.1 reads it back as a number (``2.0e-05``, not ``2e-05``)."""
+    text = repr(value)
+    if 'e' in text and '.' not in text.split('e')[0]:
+        mantissa, exponent = text.split('e')
+        text = f'{mantissa}.0e{exponent}'
+    return text

@@ -31,8 +31,8 @@ class LinkageGeometry:
 
     def length(self, theta: float) -> float:
         """Cylinder pin-to-pin length L(θ) [m] at barrel angle ``theta`` [rad]."""
-        l, d = self.lever, self.base
-        return math.sqrt(l * l + d * d - 2.0 * l * d * math.cos(self.psi0 + theta))
+        lv, d = self.lever, self.base
+        return math.sqrt(lv * lv + d * d - 2.0 * lv * d * math.cos(self.psi0 + theta))
 
     def stroke_at(self, theta: float) -> float:
         """Rod stroke x(θ) = L(θ) − L(0) [m]."""
@@ -44,7 +44,7 @@ class LinkageGeometry:
 
     def angle_at(self, stroke: float) -> float:
         """Barrel angle θ [rad] at rod stroke ``stroke`` [m] (inverse of :meth:`stroke_at`)."""
-        l, d = self.lever, self.base
+        lv, d = self.lever, self.base
         length = stroke + self.length_min
-        cos_psi = (l * l + d * d - length * length) / (2.0 * l * d)
+        cos_psi = (lv * lv + d * d - length * length) / (2.0 * lv * d)
         return math.acos(max(-1.0, min(1.0, cos_psi))) - self.psi0

@@ -123,10 +123,10 @@ def liquid_air_modulus(p: float, c: KernelConstants) -> float:
     pa = c.atmospheric
     pabs = max(p + pa, c.pressure_floor + pa)
     n = c.air_polytropic
-    ratio = (pa / pabs) ** (1.0 / n)
+    ratio = math.pow(pa / pabs, 1.0 / n)
     num = 1.0 + c.air_fraction * ratio
-    den = 1.0 + c.air_fraction * c.liquid_modulus * pa ** (1.0 / n) / (
-        n * pabs ** ((n + 1.0) / n))
+    den = 1.0 + c.air_fraction * c.liquid_modulus * math.pow(pa, 1.0 / n) / (
+        n * math.pow(pabs, (n + 1.0) / n))
     return c.liquid_modulus * num / den
 
 
@@ -152,7 +152,7 @@ def gas_capacitance(p: float, precharge: float, volume: float, n: float, pa: flo
     pabs = p + pa
     if pabs <= precharge:
         return 0.0
-    return volume / n * precharge ** (1.0 / n) * pabs ** (-1.0 / n - 1.0)
+    return volume / n * math.pow(precharge, 1.0 / n) * math.pow(pabs, -1.0 / n - 1.0)
 
 
 @njit(cache=True)
@@ -199,7 +199,7 @@ def _line_rhs(x: FloatArray, dx: FloatArray, o: int, q_in: float, c: KernelConst
         q = x[o + n + k]
         p_down = x[o + k + 1] if k < n - 1 else x[o + 2 * n]  # the last node is the chamber
         dx[o + n + k] = (x[o + k] - p_down - c.seg_resistance * q) / c.seg_inertance
-    return x[o + 2 * n - 1]
+    return float(x[o + 2 * n - 1])
 
 
 @njit(cache=True)
@@ -292,15 +292,12 @@ def rhs(x: FloatArray, dx: FloatArray, u: float, torque_ext: float, c: KernelCon
 def _clamp_pressures(x: FloatArray, c: KernelConstants) -> None:
     """Cavitation clamp: no pressure state below −atmospheric + margin."""
     floor = c.pressure_floor
-    if x[SUPPLY] < floor:
-        x[SUPPLY] = floor
+    x[SUPPLY] = max(x[SUPPLY], floor)
     n = c.segments
     for o in (LINE_A, LINE_A + 2 * n + 1):
         for k in range(n):
-            if x[o + k] < floor:
-                x[o + k] = floor
-        if x[o + 2 * n] < floor:
-            x[o + 2 * n] = floor
+            x[o + k] = max(x[o + k], floor)
+        x[o + 2 * n] = max(x[o + 2 * n], floor)
 
 
 @njit(cache=True)

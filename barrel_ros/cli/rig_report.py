@@ -1,0 +1,107 @@
+"""``rig_report``: commission the emulated rig and write a report of its characteristics.
+
+Prints (and writes as JSON) the valve's flow at its rating point, the hold voltage and
+pressures across the range, the hydraulic natural frequency, the balancing residual and an
+open-loop valve step; writes the balancing torque figure (paper Fig. 2) and the step response.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+from pathlib import Path
+
+from barrel_ros.core.errors import BarrelError
+from barrel_ros.core.rig.balancing import BalanceCurve, balance_curve
+from barrel_ros.core.rig.characterize import StepResponse, step_response, valve_flow
+from barrel_ros.core.rig.linear import hydraulic_natural_frequency
+from barrel_ros.core.rig.params import RigParameters, load_rig_parameters
+from barrel_ros.core.rig.plant import RigEmulator
+
+
+@dataclasses.dataclass(frozen=True)
+class RigReport:
+    """Commissioning results: a JSON-ready summary and the curves behind the figures."""
+
+    summary: dict[str, object]
+    curve: BalanceCurve
+    step: StepResponse
+    holds: list[dict[str, float]]
+
+
+def build_report(params: RigParameters, *, step: float, seed: int) -> RigReport:
+    """Run the commissioning checks (SI inside; the summary's keys name their units)."""
+    half = 0.5 * params.valve.rated_drop
+    q_a, _ = valve_flow(params, 1.0, params.valve.rated_drop, half, 0.0)
+    rig = RigEmulator(params, seed=seed)
+    holds: list[dict[str, float]] = []
+    for deg in (0.0, 10.0, 20.0, 36.0, 50.0, 60.0, 75.0):
+        hp = rig.hold_equilibrium(math.radians(min(deg, math.degrees(params.linkage.angle_max))))
+        holds.append({
+            'angle_deg': deg, 'command_V': hp.command, 'port_a_MPa': hp.port_a / 1e6,
+            'port_b_MPa': hp.port_b / 1e6, 'supply_MPa': hp.supply / 1e6,
+            'natural_frequency_Hz': hydraulic_natural_frequency(
+                params, hp.angle, hp.port_a, hp.port_b) / (2.0 * math.pi),
+        })
+    curve = balance_curve(params)
+    resp = step_response(params, math.radians(36.0), step, seed=seed)
+    summary: dict[str, object] = {
+        'valve_flow_at_rating_L_per_min': q_a * 6e4,
+        'hold_points': holds,
+        'balancing': {'max_abs_residual_Nm': curve.max_abs_residual,
+                      'rms_residual_Nm': curve.rms_residual,
+                      'gravity_torque_at_0deg_Nm': float(curve.gravity[0])},
+        'step_response_36deg': {
+            'step_V': step,
+            'ringing_frequency_Hz': resp.ringing_frequency / (2.0 * math.pi),
+            'linearised_frequency_Hz': resp.predicted_frequency / (2.0 * math.pi),
+            'final_velocity_deg_s': math.degrees(float(resp.velocity[-1])),
+        },
+    }
+    return RigReport(summary, curve, resp, holds)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: ``rig_report [--params rig.yaml] [--out DIR] [--step V] [--seed N]``."""
+    parser = argparse.ArgumentParser(prog='rig_report', description=__doc__)
+    parser.add_argument('--params', type=Path, help='rig parameter YAML (default: built-in)')
+    parser.add_argument('--out', type=Path, default=Path('out/rig_report'),
+                        help='output directory for JSON and PNG files')
+    parser.add_argument('--step', type=float, default=0.2, help='valve step above hold [V]')
+    parser.add_argument('--seed', type=int, default=0, help='sensor noise seed')
+    args = parser.parse_args(argv)
+    try:
+        params = load_rig_parameters(args.params)
+        report = build_report(params, step=args.step, seed=args.seed)
+    except BarrelError as err:
+        print(f'rig_report: {err}', file=sys.stderr)
+        return 2
+    from barrel_ros.viz.rig import plot_balance_curve, plot_step_response  # noqa: PLC0415
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    plot_balance_curve(report.curve, args.out / 'balance_torque.png')
+    resp = report.step
+    plot_step_response(resp.time, resp.angle, resp.velocity, resp.port_a, resp.port_b,
+                       path=args.out / 'step_response.png',
+                       title=f'Open-loop valve step {args.step:+} V from hold at 36°')
+    (args.out / 'rig_report.json').write_text(json.dumps(report.summary, indent=2) + '\n')
+    q_rated = report.summary['valve_flow_at_rating_L_per_min']
+    print(f'valve flow at rating (full opening, 3.5 MPa per land): {q_rated:.2f} L/min')
+    print('hold points:   angle   command   P1 [MPa]  P2 [MPa]  Ps [MPa]  f_h [Hz]')
+    for h in report.holds:
+        print(f'             {h["angle_deg"]:5.1f}°  {h["command_V"]:+7.3f} V  '
+              f'{h["port_a_MPa"]:8.3f}  {h["port_b_MPa"]:8.3f}  {h["supply_MPa"]:8.3f}  '
+              f'{h["natural_frequency_Hz"]:7.2f}')
+    print(f'balancing residual: max {report.curve.max_abs_residual:.0f} N·m, '
+          f'RMS {report.curve.rms_residual:.0f} N·m')
+    print(f'step response: ringing {resp.ringing_frequency / (2 * math.pi):.2f} Hz vs '
+          f'linearised {resp.predicted_frequency / (2 * math.pi):.2f} Hz')
+    print(f'wrote {args.out}/rig_report.json, balance_torque.png, step_response.png')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
