@@ -122,6 +122,10 @@ rig:
     relief_crack: {value: 6800000.0, unit: "Pa", source: estimate}
     # Relief flow per Pa above cracking [1e-12, 1e-06] m^3/(s*Pa)
     relief_gain: {value: 6.7e-10, unit: "m^3/(s*Pa)", source: estimate}
+    # Cracking pressure of the port (shock) reliefs, valve ports A and B to tank: they cap the rod-side intensification [1e+06, 5e+07] Pa
+    port_relief_crack: {value: 10000000.0, unit: "Pa", source: estimate}
+    # Port relief flow per Pa above cracking [1e-13, 1e-06] m^3/(s*Pa)
+    port_relief_gain: {value: 1.0e-10, unit: "m^3/(s*Pa)", source: estimate}
     # Return line pressure Pr (gauge) [0, 2e+06] Pa
     tank_pressure: {value: 200000.0, unit: "Pa", source: estimate}
     # Pressure line volume between pump and valve [1e-06, 0.1] m^3

@@ -99,6 +99,8 @@ class KernelConstants(NamedTuple):
     pump_leakage: float
     relief_crack: float
     relief_gain: float
+    port_relief_crack: float
+    port_relief_gain: float
     tank_pressure: float
     supply_volume: float
     acc_enabled: float
@@ -253,6 +255,8 @@ def rhs(x: FloatArray, dx: FloatArray, u: float, torque_ext: float, c: KernelCon
         2.0 * c.spool_zeta * c.spool_omega * x[SPOOL_RATE])
 
     q_a, q_b, q_supply = valve_flows(x, c)
+    q_a -= c.port_relief_gain * max(0.0, x[LINE_A] - c.port_relief_crack)
+    q_b -= c.port_relief_gain * max(0.0, x[LINE_A + 2 * n + 1] - c.port_relief_crack)
     ob = LINE_A + 2 * n + 1
     qa_in = _line_rhs(x, dx, LINE_A, q_a, c)
     qb_in = _line_rhs(x, dx, ob, q_b, c)

@@ -194,6 +194,11 @@ class Supply:
                                'Relief valve cracking pressure (Ps ≈ 7 MPa)')
     relief_gain: float = spec(6.7e-10, 'm^3/(s*Pa)', (1e-12, 1e-6), 'estimate',
                               'Relief flow per Pa above cracking')
+    port_relief_crack: float = spec(10e6, 'Pa', (1e6, 5e7), 'estimate',
+                                    'Cracking pressure of the port (shock) reliefs, valve '
+                                    'ports A and B to tank: they cap the rod-side intensification')
+    port_relief_gain: float = spec(1e-10, 'm^3/(s*Pa)', (1e-13, 1e-6), 'estimate',
+                                   'Port relief flow per Pa above cracking')
     tank_pressure: float = spec(0.2e6, 'Pa', (0.0, 2e6), 'estimate',
                                 'Return line pressure Pr (gauge)')
     line_volume: float = spec(0.2e-3, 'm^3', (1e-6, 0.1), 'estimate',
@@ -209,6 +214,9 @@ class Supply:
         """Check the relief cracks above the tank pressure."""
         if self.relief_crack <= self.tank_pressure:
             raise ParameterError(f'{prefix}.relief_crack', 'must exceed tank_pressure')
+        if self.port_relief_crack <= self.relief_crack:
+            msg = 'must exceed relief_crack, or the port reliefs would drain the supply'
+            raise ParameterError(f'{prefix}.port_relief_crack', msg)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -10,7 +10,8 @@ Model (``plant_model.md`` §4; parameters in :mod:`barrel_ros.core.rig.params`):
   sensors at the valve ports read p_A0, p_B0, not the chamber pressures, with the wave delay.
 * **Chambers**: stroke-dependent volume plus half a hose segment, pressure-dependent bulk
   modulus with entrained air, internal leakage, cavitation clamp; end stops at 0 and S.
-* **Supply**: fixed-displacement pump with leakage, relief valve, optional gas accumulator.
+* **Supply**: fixed-displacement pump with leakage, relief valve, optional gas accumulator;
+  port (shock) reliefs from each valve port to tank cap the rod-side intensification.
 * **I/O**: each :meth:`RigEmulator.step` holds the command over one sample period (ZOH) after a
   configurable delay of whole samples, integrates with fixed-step RK4 sub-steps, and returns the
   encoder count and the two sensed port pressures at the end of the period.
@@ -152,7 +153,8 @@ def kernel_constants(params: RigParameters) -> KernelConstants:
         spool_zeta=valve.damping, input_limit=valve.input_limit,
         pump_flow=sup.pump_displacement * sup.pump_speed / 60.0,
         pump_leakage=sup.pump_leakage, relief_crack=sup.relief_crack,
-        relief_gain=sup.relief_gain, tank_pressure=sup.tank_pressure,
+        relief_gain=sup.relief_gain, port_relief_crack=sup.port_relief_crack,
+        port_relief_gain=sup.port_relief_gain, tank_pressure=sup.tank_pressure,
         supply_volume=sup.line_volume, acc_enabled=float(sup.accumulator_enabled),
         acc_precharge=sup.accumulator_precharge, acc_volume=sup.accumulator_volume,
         acc_polytropic=params.balancing.polytropic,
