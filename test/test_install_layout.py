@@ -38,5 +38,5 @@ def test_executable_resolves_like_ros2_run_and_starts(exe: str) -> None:
     assert 'usage' in proc.stdout.lower()
     # it runs the interpreter of this environment, not whatever python3 is on PATH
     first = path.resolve().read_text().splitlines()[0]
-    assert first.startswith('#!') and Path(first[2:].split()[0]).resolve() == Path(
-        sys.executable).resolve()
+    assert first.startswith('#!')
+    assert Path(first[2:].split()[0]).resolve() == Path(sys.executable).resolve()

@@ -1,5 +1,6 @@
 """Rig parameter file: loading, units, and rejection of every kind of invalid entry."""
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -19,8 +20,6 @@ CONFIG = Path(__file__).resolve().parents[3] / 'config' / 'rig.yaml'
 
 
 def _all_keys() -> list[tuple[str, object]]:
-    import dataclasses
-
     keys = []
     for section in dataclasses.fields(RigParameters):
         cls = section.default_factory  # type: ignore[misc]
