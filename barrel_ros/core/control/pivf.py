@@ -1,0 +1,105 @@
+"""PI control with velocity feed-forward, the paper's industrial baseline.
+
+    e = θd − θ   [rad]   (the paper never defines e; θ − θd would be positive feedback),
+    I += T·e     [rad·s] (conditional integration, see below),
+    u = clip(kp·e + ki·I + kv·ẋd, ±u_max)   [V].
+
++u raises the barrel, so a barrel below the reference (e > 0) gives u > 0. While u is
+saturated, the integral step is discarded if it would drive u further into the same limit.
+The PIVF has no sliding variable: :attr:`ControlOutput.s` is NaN.
+
+Gains are stored per radian; the ``paper`` preset gives them per 14-bit encoder count
+(kp = 0.02 V/count = 52.15 V/rad, see ``config.UNIT_CONVERSIONS``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from barrel_ros.core.config import spec
+from barrel_ros.core.control.smc import ControlOutput
+from barrel_ros.core.control.trajectory import Reference
+from barrel_ros.core.errors import ParameterError, SignalError
+
+_COUNT = 2.0 * math.pi / 16384.0
+
+
+@dataclass(frozen=True)
+class PivfParams:
+    """Gains of :class:`PivfController` (defaults: the paper's, read per encoder count).
+
+    Attributes:
+        kp: Proportional gain [V/rad].
+        ki: Integral gain [V/(rad·s)].
+        kv: Velocity feed-forward gain [V·s/rad].
+        u_max: Valve command limit [V].
+    """
+
+    kp: float = spec(0.02 / _COUNT, 'V/rad', (0.0, 1e5), 'paper (0.02 V/count)', 'P gain')
+    ki: float = spec(0.005 / _COUNT, 'V/(rad*s)', (0.0, 1e5), 'paper (0.005 V/(count·s))',
+                     'I gain')
+    kv: float = spec(0.004 / _COUNT, 'V*s/rad', (0.0, 1e5), 'paper (0.004 V·s/count)',
+                     'Velocity feed-forward gain')
+    u_max: float = spec(10.0, 'V', (0.01, 100.0), 'paper', 'Valve command limit')
+
+
+class PivfController:
+    """PI + velocity feed-forward (see the module docstring). ``update`` is plain float math."""
+
+    def __init__(self, params: PivfParams | None = None, *, sample_time: float = 0.002) -> None:
+        """Create the controller.
+
+        Args:
+            params: Gains; ``None`` for the defaults.
+            sample_time: T [s] of the integral.
+
+        Raises:
+            ParameterError: On a non-positive sample time.
+        """
+        self.params = params or PivfParams()
+        if not (math.isfinite(sample_time) and sample_time > 0.0):
+            msg = f'must be positive and finite, got {sample_time}'
+            raise ParameterError('pivf.sample_time', msg)
+        self.sample_time = sample_time
+        self.reset()
+
+    @property
+    def integral(self) -> float:
+        """Current ∫(θd − θ) dt [rad·s]."""
+        return self._integral
+
+    def reset(self) -> None:
+        """Zero the integral."""
+        self._integral = 0.0
+
+    def update(self, ref: Reference, theta: float) -> ControlOutput:
+        """Compute the valve command for one sample.
+
+        Args:
+            ref: Reference; only position and velocity are used.
+            theta: Measured angle [rad].
+
+        Returns:
+            The saturated command (``s`` is NaN).
+
+        Raises:
+            SignalError: If an input is NaN or infinite.
+        """
+        p = self.params
+        e = ref.position - theta
+        ff = p.kv * ref.velocity
+        if not (math.isfinite(e) and math.isfinite(ff)):
+            msg = f'PIVF input is not finite (θd={ref.position}, θ={theta}, ẋd={ref.velocity})'
+            raise SignalError(msg)
+        trial = self._integral + self.sample_time * e
+        u = p.kp * e + p.ki * trial + ff
+        if (u > p.u_max and e > 0.0) or (u < -p.u_max and e < 0.0):
+            u = p.kp * e + p.ki * self._integral + ff
+        else:
+            self._integral = trial
+        if u > p.u_max:
+            return ControlOutput(p.u_max, math.nan, True, u)
+        if u < -p.u_max:
+            return ControlOutput(-p.u_max, math.nan, True, u)
+        return ControlOutput(u, math.nan, False, u)

@@ -1,0 +1,206 @@
+"""Sliding-mode position controller (paper eqs. 16 and 32, corrected).
+
+Errors (paper eq. 14; note the sign): e = ξ̂1 − xd, ė = ξ̂2 − ẋd, ë = ξ̂3 − ẍd, all SI.
+Integral I = ∫e dt [rad·s] (forward Euler, I += T·e).
+
+Sliding variable (eq. 16) [rad/s²]::
+
+    s = k0·I + k1·e + k2·ė + ë
+
+On s = 0 the integrated error obeys p³ + k2·p² + k1·p + k0, which must be Hurwitz (Routh:
+all positive and k2·k1 > k0); the constructor refuses other gains unless told otherwise.
+
+Control law (eq. 32 with the OCR'd "(1+η)" read as the switching gain Δ+η = ksw, sign(s)
+replaced by the boundary layer s/(|s|+ε), and the optional compensation c_v·ξ̂2 of the nominal
+hydraulic-stiffness term of d, control_design.md §3) [V]::
+
+    u = [−k0·e − k1·ė − k2·ë + φ20·(P1 − P2) + x‴d + c_v·ξ̂2 − ks·s − ksw·s/(|s| + ε)] / φ10
+
+then saturated to ±u_max. Anti-windup by conditional integration: while u is saturated, the
+integral step is discarded if it would drive u further into the same limit. +u extends the
+cylinder and raises the barrel; a barrel below the reference (e < 0) therefore gives u > 0.
+
+Units: k0 [1/s³], k1 [1/s²], k2 [1/s], ks [1/s] are angle-free; ksw [rad/s³], ε [rad/s²],
+φ10 [rad/(s³·V)], φ20 [rad/(s³·Pa)], c_v [1/s²].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from barrel_ros.core.config import spec
+from barrel_ros.core.control.observer import Estimate
+from barrel_ros.core.control.trajectory import Reference
+from barrel_ros.core.errors import ParameterError, SignalError
+
+_DEG = math.pi / 180.0
+
+
+@dataclass(frozen=True, slots=True)
+class ControlOutput:
+    """One controller output.
+
+    Attributes:
+        u: Saturated valve command [V] (+u raises the barrel).
+        s: Sliding variable [rad/s²] (NaN for controllers without one, for example PIVF).
+        saturated: Whether the command was clipped to ±u_max.
+        unsaturated: Command before clipping [V].
+    """
+
+    u: float
+    s: float
+    saturated: bool
+    unsaturated: float
+
+
+@dataclass(frozen=True)
+class SmcParams:
+    """Gains of :class:`SlidingModeController` (defaults: the ``tuned`` rule on the default plant).
+
+    Attributes:
+        k0: Integral-error gain of the surface [1/s³].
+        k1: Error gain of the surface [1/s²].
+        k2: Error-rate gain of the surface [1/s].
+        ks: Proportional reaching gain [1/s].
+        ksw: Switching gain Δ+η [rad/s³].
+        epsilon: Boundary-layer width ε of s/(|s|+ε) [rad/s²].
+        phi10: Nominal input gain φ10 [rad/(s³·V)].
+        phi20: Nominal leakage coefficient φ20 [rad/(s³·Pa)].
+        cv: Velocity compensation c_v (≈ ω_h²) [1/s²]; 0 is paper-faithful.
+        u_max: Valve command limit [V].
+    """
+
+    k0: float = spec(8000.0, '1/s^3', (0.0, 1e9), 'designed: λ³, λ=20', 'Surface ∫e gain')
+    k1: float = spec(1200.0, '1/s^2', (0.0, 1e7), 'designed: 3λ², λ=20', 'Surface e gain')
+    k2: float = spec(60.0, '1/s', (0.0, 1e5), 'designed: 3λ, λ=20', 'Surface ė gain')
+    ks: float = spec(30.0, '1/s', (0.0, 1e5), 'control_design.md §3', 'Reaching gain')
+    ksw: float = spec(1000 * _DEG, 'rad/s^3', (0.0, 1e6), 'control_design.md §3', 'Switching gain')
+    epsilon: float = spec(
+        20 * _DEG, 'rad/s^2', (1e-9, 1e6), 'control_design.md §3', 'Boundary layer ε'
+    )
+    phi10: float = spec(
+        132.0, 'rad/(s^3*V)', (1e-6, 1e9), 'nominal.phi10(37.5°)', 'Nominal input gain φ10'
+    )
+    phi20: float = spec(
+        5.36e-7, 'rad/(s^3*Pa)', (0.0, 1.0), 'nominal.phi20(37.5°)', 'Nominal leakage φ20'
+    )
+    cv: float = spec(1084.0, '1/s^2', (0.0, 1e7), 'nominal ω_h²(37.5°)', 'Velocity compensation')
+    u_max: float = spec(10.0, 'V', (0.01, 100.0), 'paper', 'Valve command limit')
+
+
+def is_hurwitz(k0: float, k1: float, k2: float) -> bool:
+    """Routh test of p³ + k2·p² + k1·p + k0: all coefficients positive and k2·k1 > k0."""
+    return k0 > 0.0 and k1 > 0.0 and k2 > 0.0 and k2 * k1 > k0
+
+
+def surface_roots(k0: float, k1: float, k2: float) -> npt.NDArray[np.complex128]:
+    """Roots [1/s] of the surface polynomial p³ + k2·p² + k1·p + k0."""
+    return np.asarray(np.roots([1.0, k2, k1, k0]), dtype=np.complex128)
+
+
+def format_roots(roots: npt.NDArray[np.complex128]) -> str:
+    """Render roots as ``'-6.67e-04, 2.83e-04±1.225e-01j'`` (conjugate pairs once)."""
+    parts: list[str] = []
+    for r in sorted(roots, key=lambda c: (c.real, -c.imag)):
+        if abs(r.imag) < 1e-5 * max(1.0, abs(r)):  # repeated real roots split numerically
+            parts.append(f'{r.real:.3g}')
+        elif r.imag > 0:
+            parts.append(f'{r.real:.3g}±{r.imag:.4g}j')
+    return ', '.join(parts)
+
+
+class SlidingModeController:
+    """Observer-based SMC (see the module docstring). ``update`` is plain float math."""
+
+    def __init__(
+        self,
+        params: SmcParams | None = None,
+        *,
+        sample_time: float = 0.002,
+        allow_non_hurwitz: bool = False,
+    ) -> None:
+        """Create the controller.
+
+        Args:
+            params: Gains; ``None`` for the defaults.
+            sample_time: T [s] of the integral.
+            allow_non_hurwitz: Accept a non-Hurwitz surface polynomial (the ``paper`` preset).
+
+        Raises:
+            ParameterError: On a non-positive sample time, or non-Hurwitz k0, k1, k2 unless
+                allowed.
+        """
+        self.params = params or SmcParams()
+        if not (math.isfinite(sample_time) and sample_time > 0.0):
+            msg = f'must be positive and finite, got {sample_time}'
+            raise ParameterError('smc.sample_time', msg)
+        p = self.params
+        if not allow_non_hurwitz and not is_hurwitz(p.k0, p.k1, p.k2):
+            roots = format_roots(surface_roots(p.k0, p.k1, p.k2))
+            msg = (f'p³ + k2·p² + k1·p + k0 is not Hurwitz (need k0, k1, k2 > 0 and k2·k1 > k0; '
+                   f'k2·k1 = {p.k2 * p.k1:.4g}, k0 = {p.k0:.4g}; roots {roots}); fix smc.k0, '
+                   'smc.k1, smc.k2 or pass allow_non_hurwitz=True')
+            raise ParameterError('smc.k0', msg)
+        self.sample_time = sample_time
+        self._inv_phi10 = 1.0 / p.phi10
+        self.reset()
+
+    @property
+    def integral(self) -> float:
+        """Current ∫e dt [rad·s]."""
+        return self._integral
+
+    def reset(self) -> None:
+        """Zero the integral."""
+        self._integral = 0.0
+
+    def _law(
+        self, e: float, ed: float, edd: float, integral: float, ff: float
+    ) -> tuple[float, float]:
+        p = self.params
+        s = p.k0 * integral + p.k1 * e + p.k2 * ed + edd
+        num = ff - p.k0 * e - p.k1 * ed - p.k2 * edd - p.ks * s - p.ksw * s / (abs(s) + p.epsilon)
+        return num * self._inv_phi10, s
+
+    def update(self, ref: Reference, est: Estimate, p1: float, p2: float) -> ControlOutput:
+        """Compute the valve command for one sample.
+
+        Args:
+            ref: Reference (xd, ẋd, ẍd, x‴d) [rad, rad/s, rad/s², rad/s³].
+            est: Observer estimate (ξ̂1, ξ̂2, ξ̂3).
+            p1: Port A pressure [Pa].
+            p2: Port B pressure [Pa].
+
+        Returns:
+            The saturated command, the sliding variable and the saturation flag.
+
+        Raises:
+            SignalError: If an input is NaN or infinite.
+        """
+        e = est.position - ref.position
+        ed = est.velocity - ref.velocity
+        edd = est.acceleration - ref.acceleration
+        p = self.params
+        ff = p.phi20 * (p1 - p2) + ref.jerk + p.cv * est.velocity
+        if not (math.isfinite(e) and math.isfinite(ed) and math.isfinite(edd)
+                and math.isfinite(ff)):
+            msg = (f'SMC input is not finite (e={e}, ė={ed}, ë={edd}, feedforward={ff}); '
+                   'check the reference, the estimate and the pressures')
+            raise SignalError(msg)
+        trial = self._integral + self.sample_time * e
+        u, s = self._law(e, ed, edd, trial, ff)
+        umax = p.u_max
+        # ∂u/∂I ≤ 0, so the integral step T·e moves u by the sign of −e.
+        if (u > umax and e < 0.0) or (u < -umax and e > 0.0):
+            u, s = self._law(e, ed, edd, self._integral, ff)
+        else:
+            self._integral = trial
+        if u > umax:
+            return ControlOutput(umax, s, True, u)
+        if u < -umax:
+            return ControlOutput(-umax, s, True, u)
+        return ControlOutput(u, s, False, u)

@@ -1,0 +1,467 @@
+"""Reference trajectories with analytic derivatives up to jerk.
+
+Every trajectory returns a :class:`Reference` (position [rad], velocity [rad/s], acceleration
+[rad/s²], jerk [rad/s³]) from :meth:`Trajectory.sample`. The sliding-mode controller feeds
+forward the jerk, so every reference here is C³ (position, velocity, acceleration and jerk are
+continuous), including at the start.
+
+Kinds (built with :func:`make_trajectory`):
+
+* ``'ptp'`` — point to point: hold at ``start`` for ``settle``, septic move to ``target`` in
+  ``move_time``, hold ``dwell``, septic move back to ``start`` in ``return_time``, hold
+  ``final_dwell``. So a run has ascending move, hold, descending move, hold (for target > start).
+* ``'sine'`` — the paper's 36° + 6° sin(0.5πt).
+* ``'multisine'`` — the paper's 36° + 6°(sin 0.5πt + cos 0.6πt + sin 0.2πt).
+
+Moves use the septic smoothstep σ(τ) = 35τ⁴ − 84τ⁵ + 70τ⁶ − 20τ⁷ (τ ∈ [0, 1]), whose first
+three derivatives vanish at both ends, so jerk is continuous at the junctions.
+
+**Blend-in.** The rig starts at rest at its own angle θ0, which is generally not where the
+nominal reference f(t) starts, and the sines start with a velocity. For 0 ≤ t < Tb the reference
+is the convex blend
+
+    x(t) = θ0 + σ(t/Tb)·(f(t) − θ0),
+
+with the same septic σ. Because σ(0) = 0 and σ', σ'', σ''' vanish at 0, x(0) = θ0 with zero
+velocity, acceleration and jerk; because σ(1) = 1 and σ', σ'', σ''' vanish at 1, x and its
+first three derivatives equal f's at t = Tb. By Leibniz' rule x⁽ⁿ⁾ = f⁽ⁿ⁾·σ + Σ C(n,j)·
+σ⁽ʲ⁾/Tbʲ·(f − θ0)⁽ⁿ⁻ʲ⁾, all continuous. Since 0 ≤ σ ≤ 1 the blend stays between θ0 and f, so
+range limits carry over. For t < 0 the reference is θ0 at rest; PTP holds its final value after
+``duration``; the sines continue analytically.
+
+Every trajectory is checked at construction against :class:`TrajectoryLimits` (angle range and
+peak speed, sampled every 1 ms) and refused with :class:`~barrel_ros.core.errors.TrajectoryError`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Protocol
+
+from barrel_ros.core.config import build_section, spec, vector_spec
+from barrel_ros.core.errors import ParameterError, TrajectoryError
+
+_DEG = math.pi / 180.0
+
+#: Step of the construction-time feasibility scan [s].
+CHECK_STEP = 0.001
+
+
+@dataclass(frozen=True, slots=True)
+class Reference:
+    """Desired motion at one instant.
+
+    Attributes:
+        position: xd [rad].
+        velocity: ẋd [rad/s].
+        acceleration: ẍd [rad/s²].
+        jerk: x‴d [rad/s³].
+    """
+
+    position: float
+    velocity: float
+    acceleration: float
+    jerk: float
+
+
+class Trajectory(Protocol):
+    """What every reference generator provides."""
+
+    @property
+    def duration(self) -> float:
+        """Intended run length [s]."""
+        ...
+
+    @property
+    def initial_angle(self) -> float:
+        """Angle at t = 0 [rad], where the reference starts at rest."""
+        ...
+
+    def sample(self, t: float) -> Reference:
+        """Reference at time ``t`` [s] since the start of the run."""
+        ...
+
+
+@dataclass(frozen=True)
+class TrajectoryLimits:
+    """What the rig can follow; every trajectory is checked against it at construction.
+
+    Attributes:
+        min_angle: Lowest allowed reference angle [rad].
+        max_angle: Highest allowed reference angle [rad].
+        max_speed: Highest allowed |ẋd| [rad/s].
+    """
+
+    min_angle: float = spec(0.0, 'rad', (-math.pi, math.pi), 'paper', 'Lowest reference angle')
+    max_angle: float = spec(75 * _DEG, 'rad', (-math.pi, math.pi), 'paper', 'Highest angle')
+    max_speed: float = spec(
+        30 * _DEG, 'rad/s', (1e-3, 10.0), 'estimate', 'Highest |ẋd| (pump limit ≈ 23.5°/s)'
+    )
+
+    def validate(self, prefix: str = 'limits') -> None:
+        """Raise :class:`ParameterError` if ``min_angle`` ≥ ``max_angle``."""
+        if self.min_angle >= self.max_angle:
+            raise ParameterError(f'{prefix}.max_angle', 'must be greater than min_angle')
+
+
+@dataclass(frozen=True)
+class PtpParams:
+    """Point-to-point run: hold, ascend, hold, descend, hold.
+
+    Attributes:
+        start: Angle held before the move and returned to [rad].
+        target: Angle of the far end of the move [rad].
+        settle: Hold at ``start`` before the first move [s] (the blend-in happens here).
+        move_time: Duration of the move start → target [s].
+        dwell: Hold at ``target`` [s].
+        return_time: Duration of the move target → start [s].
+        final_dwell: Hold at ``start`` after the return [s].
+        blend_time: Blend-in time from the rig's initial angle [s].
+    """
+
+    start: float = spec(20 * _DEG, 'rad', (-math.pi, math.pi), 'plant_model.md §6', 'Start angle')
+    target: float = spec(50 * _DEG, 'rad', (-math.pi, math.pi), 'plant_model.md §6', 'Target')
+    settle: float = spec(2.0, 's', (0.0, 600.0), 'designed', 'Hold before the first move')
+    move_time: float = spec(3.0, 's', (0.05, 600.0), 'plant_model.md §6', 'Move time out')
+    dwell: float = spec(5.0, 's', (0.0, 600.0), 'designed', 'Hold at the target')
+    return_time: float = spec(3.0, 's', (0.05, 600.0), 'plant_model.md §6', 'Move time back')
+    final_dwell: float = spec(5.0, 's', (0.0, 600.0), 'designed', 'Hold after the return')
+    blend_time: float = spec(1.5, 's', (0.0, 600.0), 'designed', 'Blend-in from rig angle')
+
+
+@dataclass(frozen=True)
+class SineParams:
+    """Single sine xd = offset + amplitude·sin(ω·t + phase) (the paper's 36 + 6 sin 0.5πt deg).
+
+    Attributes:
+        offset: Mean angle [rad].
+        amplitude: Amplitude [rad].
+        omega: Angular frequency [rad/s] (YAML may give Hz).
+        phase: Phase [rad].
+        duration: Run length [s].
+        blend_time: Blend-in time from the rig's initial angle [s].
+    """
+
+    offset: float = spec(36 * _DEG, 'rad', (-math.pi, math.pi), 'paper', 'Mean angle')
+    amplitude: float = spec(6 * _DEG, 'rad', (0.0, math.pi), 'paper', 'Amplitude')
+    omega: float = spec(0.5 * math.pi, 'rad/s', (0.0, 100.0), 'paper', 'Angular frequency')
+    phase: float = spec(0.0, 'rad', (-2 * math.pi, 2 * math.pi), 'paper', 'Phase')
+    duration: float = spec(20.0, 's', (0.01, 3600.0), 'paper', 'Run length')
+    blend_time: float = spec(4.0, 's', (0.0, 600.0), 'designed', 'Blend-in (one period)')
+
+
+@dataclass(frozen=True)
+class MultiSineParams:
+    """Sum of sines xd = offset + Σ amplitudeᵢ·sin(ωᵢ·t + phaseᵢ).
+
+    The defaults are the paper's 36 + 6(sin 0.5πt + cos 0.6πt + sin 0.2πt) deg (cos = sin + π/2).
+
+    Attributes:
+        offset: Mean angle [rad].
+        amplitudes: Amplitude of each component [rad].
+        omegas: Angular frequency of each component [rad/s].
+        phases: Phase of each component [rad].
+        duration: Run length [s].
+        blend_time: Blend-in time from the rig's initial angle [s].
+    """
+
+    offset: float = spec(36 * _DEG, 'rad', (-math.pi, math.pi), 'paper', 'Mean angle')
+    amplitudes: tuple[float, ...] = vector_spec(
+        (6 * _DEG, 6 * _DEG, 6 * _DEG), 'rad', (0.0, math.pi), 'paper', 'Component amplitudes'
+    )
+    omegas: tuple[float, ...] = vector_spec(
+        (0.5 * math.pi, 0.6 * math.pi, 0.2 * math.pi), 'rad/s', (0.0, 100.0), 'paper',
+        'Component angular frequencies',
+    )
+    phases: tuple[float, ...] = vector_spec(
+        (0.0, 0.5 * math.pi, 0.0), 'rad', (-2 * math.pi, 2 * math.pi), 'paper', 'Component phases'
+    )
+    duration: float = spec(20.0, 's', (0.01, 3600.0), 'paper', 'Run length')
+    blend_time: float = spec(4.0, 's', (0.0, 600.0), 'designed', 'Blend-in (one period)')
+
+    def validate(self, prefix: str = 'multisine') -> None:
+        """Raise :class:`ParameterError` unless the three component lists have equal length."""
+        n = len(self.amplitudes)
+        if len(self.omegas) != n or len(self.phases) != n:
+            msg = f'amplitudes, omegas and phases need equal lengths (got {n}, '
+            msg += f'{len(self.omegas)}, {len(self.phases)})'
+            raise ParameterError(f'{prefix}.phases', msg)
+
+
+def septic(tau: float) -> tuple[float, float, float, float]:
+    """Septic smoothstep σ(τ) and its first three derivatives with respect to τ.
+
+    Args:
+        tau: Normalized time; clipped to [0, 1].
+
+    Returns:
+        (σ, σ', σ'', σ''') — σ rises 0 → 1 with σ', σ'', σ''' zero at both ends.
+    """
+    if tau <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    if tau >= 1.0:
+        return 1.0, 0.0, 0.0, 0.0
+    t2 = tau * tau
+    t3 = t2 * tau
+    s = t2 * t2 * (35.0 + tau * (-84.0 + tau * (70.0 - 20.0 * tau)))
+    ds = 140.0 * t3 * (1.0 - tau) ** 3
+    dds = 420.0 * t2 * (1.0 + tau * (-4.0 + tau * (5.0 - 2.0 * tau)))
+    ddds = 840.0 * tau * (1.0 + tau * (-6.0 + tau * (10.0 - 5.0 * tau)))
+    return s, ds, dds, ddds
+
+
+class _Blended:
+    """Base class: applies the septic blend-in from the initial angle to a nominal f(t)."""
+
+    def __init__(self, *, initial_angle: float, blend_time: float) -> None:
+        self._theta0 = initial_angle
+        self._blend = blend_time
+
+    @property
+    def initial_angle(self) -> float:
+        """Angle at t = 0 [rad], where the reference starts at rest."""
+        return self._theta0
+
+    def _nominal(self, t: float) -> Reference:
+        raise NotImplementedError
+
+    def sample(self, t: float) -> Reference:
+        """Reference at time ``t`` [s]; see the module docstring for t < 0 and the blend."""
+        if t <= 0.0:
+            return Reference(self._theta0, 0.0, 0.0, 0.0)
+        f = self._nominal(t)
+        if t >= self._blend:
+            return f
+        inv = 1.0 / self._blend
+        s, ds, dds, ddds = septic(t * inv)
+        ds *= inv
+        dds *= inv * inv
+        ddds *= inv * inv * inv
+        g = f.position - self._theta0
+        return Reference(
+            self._theta0 + s * g,
+            s * f.velocity + ds * g,
+            s * f.acceleration + 2.0 * ds * f.velocity + dds * g,
+            s * f.jerk + 3.0 * ds * f.acceleration + 3.0 * dds * f.velocity + ddds * g,
+        )
+
+
+class PointToPoint(_Blended):
+    """Hold → septic ascent → hold → septic return → hold (see :class:`PtpParams`)."""
+
+    def __init__(
+        self,
+        params: PtpParams,
+        *,
+        initial_angle: float | None = None,
+        limits: TrajectoryLimits | None = None,
+    ) -> None:
+        """Build and check the trajectory.
+
+        Args:
+            params: Timing and angles.
+            initial_angle: Rig angle at t = 0 [rad]; ``None`` means ``params.start``.
+            limits: Feasibility limits; ``None`` means the defaults.
+
+        Raises:
+            TrajectoryError: If an angle or the peak speed is outside ``limits``.
+        """
+        theta0 = params.start if initial_angle is None else initial_angle
+        super().__init__(initial_angle=theta0, blend_time=params.blend_time)
+        self.params = params
+        p = params
+        self._t1 = p.settle
+        self._t2 = self._t1 + p.move_time
+        self._t3 = self._t2 + p.dwell
+        self._t4 = self._t3 + p.return_time
+        self._duration = self._t4 + p.final_dwell
+        check_trajectory(self, limits or TrajectoryLimits(), 'ptp')
+
+    @property
+    def duration(self) -> float:
+        """Total run length [s]: settle + move + dwell + return + final dwell."""
+        return self._duration
+
+    def _nominal(self, t: float) -> Reference:
+        p = self.params
+        if self._t1 < t < self._t2:
+            return _move(p.start, p.target, (t - self._t1) / p.move_time, p.move_time)
+        if self._t3 < t < self._t4:
+            return _move(p.target, p.start, (t - self._t3) / p.return_time, p.return_time)
+        if self._t2 <= t <= self._t3:
+            return Reference(p.target, 0.0, 0.0, 0.0)
+        return Reference(p.start, 0.0, 0.0, 0.0)
+
+
+def _move(a: float, b: float, tau: float, span: float) -> Reference:
+    s, ds, dds, ddds = septic(tau)
+    h = b - a
+    return Reference(a + h * s, h * ds / span, h * dds / span**2, h * ddds / span**3)
+
+
+class SumOfSines(_Blended):
+    """xd = offset + Σ Aᵢ·sin(ωᵢt + φᵢ), blended in from the rig's initial angle."""
+
+    def __init__(
+        self,
+        offset: float,
+        components: tuple[tuple[float, float, float], ...],
+        *,
+        duration: float,
+        blend_time: float,
+        initial_angle: float | None = None,
+        limits: TrajectoryLimits | None = None,
+        name: str = 'sine',
+    ) -> None:
+        """Build and check the trajectory.
+
+        Args:
+            offset: Mean angle [rad].
+            components: (amplitude [rad], ω [rad/s], phase [rad]) per sine.
+            duration: Run length [s].
+            blend_time: Blend-in time [s].
+            initial_angle: Rig angle at t = 0 [rad]; ``None`` means the nominal f(0).
+            limits: Feasibility limits; ``None`` means the defaults.
+            name: Key used in error messages.
+
+        Raises:
+            TrajectoryError: If an angle or the peak speed is outside ``limits``.
+        """
+        self._offset = offset
+        self._components = components
+        self._duration = duration
+        theta0 = self._nominal(0.0).position if initial_angle is None else initial_angle
+        super().__init__(initial_angle=theta0, blend_time=blend_time)
+        check_trajectory(self, limits or TrajectoryLimits(), name)
+
+    @property
+    def duration(self) -> float:
+        """Run length [s]."""
+        return self._duration
+
+    def _nominal(self, t: float) -> Reference:
+        x, v, a, j = self._offset, 0.0, 0.0, 0.0
+        for amp, w, ph in self._components:
+            sn = amp * math.sin(w * t + ph)
+            cs = amp * math.cos(w * t + ph)
+            x += sn
+            v += w * cs
+            a -= w * w * sn
+            j -= w * w * w * cs
+        return Reference(x, v, a, j)
+
+
+def check_trajectory(traj: Trajectory, limits: TrajectoryLimits, name: str) -> None:
+    """Scan ``traj`` every :data:`CHECK_STEP` over its duration against ``limits``.
+
+    Raises:
+        TrajectoryError: Naming ``name``, the offending value in degrees and the limit.
+    """
+    lo, hi = limits.min_angle, limits.max_angle
+    theta0 = traj.initial_angle
+    if not lo <= theta0 <= hi:
+        msg = (f'{name}: initial angle {theta0 / _DEG:.3f}° is outside the rig range '
+               f'[{lo / _DEG:g}, {hi / _DEG:g}]°; move the rig into range first')
+        raise TrajectoryError(msg)
+    n = max(1, math.ceil(traj.duration / CHECK_STEP))
+    fast: tuple[float, float] | None = None
+    for i in range(n + 1):
+        t = i * traj.duration / n
+        ref = traj.sample(t)
+        if not lo <= ref.position <= hi:
+            msg = (f'{name}: reference reaches {ref.position / _DEG:.3f}° at t={t:.3f} s, '
+                   f'outside the rig range [{lo / _DEG:g}, {hi / _DEG:g}]°; change the '
+                   'target/offset/amplitude or the limits')
+            raise TrajectoryError(msg)
+        if fast is None and abs(ref.velocity) > limits.max_speed:
+            fast = (t, abs(ref.velocity))
+    if fast is not None:
+        msg = (f'{name}: reference speed {fast[1] / _DEG:.2f}°/s at t={fast[0]:.3f} s '
+               f'exceeds max_speed {limits.max_speed / _DEG:g}°/s; lengthen the move or '
+               'blend time, or reduce the amplitude')
+        raise TrajectoryError(msg)
+
+
+def peak_values(traj: Trajectory, *, step: float = CHECK_STEP) -> Reference:
+    """Largest |xd − θ0|, |ẋd|, |ẍd|, |x‴d| over [0, duration], sampled every ``step`` [s].
+
+    Returns:
+        A :class:`Reference` of peak magnitudes (position relative to the initial angle).
+    """
+    n = max(1, math.ceil(traj.duration / step))
+    px = pv = pa = pj = 0.0
+    for i in range(n + 1):
+        ref = traj.sample(i * traj.duration / n)
+        px = max(px, abs(ref.position - traj.initial_angle))
+        pv = max(pv, abs(ref.velocity))
+        pa = max(pa, abs(ref.acceleration))
+        pj = max(pj, abs(ref.jerk))
+    return Reference(px, pv, pa, pj)
+
+
+#: Parameter class of each trajectory kind.
+TRAJECTORY_KINDS: dict[str, type] = {
+    'ptp': PtpParams,
+    'sine': SineParams,
+    'multisine': MultiSineParams,
+}
+
+TrajectoryParams = PtpParams | SineParams | MultiSineParams
+
+
+def make_trajectory(
+    kind: str,
+    params: Mapping[str, object] | TrajectoryParams | None = None,
+    *,
+    initial_angle: float | None = None,
+    limits: TrajectoryLimits | Mapping[str, object] | None = None,
+) -> PointToPoint | SumOfSines:
+    """Build a trajectory of ``kind`` ('ptp', 'sine' or 'multisine').
+
+    Args:
+        kind: Trajectory kind.
+        params: The kind's parameter dataclass, or a YAML mapping (labelled units allowed, for
+            example ``{'target': {'value': 60, 'unit': 'deg'}}``), or ``None`` for defaults.
+        initial_angle: Rig angle at t = 0 [rad] to blend in from; ``None`` starts at the
+            reference's own start.
+        limits: Feasibility limits (dataclass or mapping); ``None`` for the defaults.
+
+    Returns:
+        The trajectory.
+
+    Raises:
+        TrajectoryError: On an unknown kind or an infeasible trajectory.
+        ParameterError: On an invalid parameter, naming its key.
+    """
+    cls = TRAJECTORY_KINDS.get(kind)
+    if cls is None:
+        msg = f'unknown trajectory kind {kind!r}; use one of {sorted(TRAJECTORY_KINDS)}'
+        raise TrajectoryError(msg)
+    if initial_angle is not None and not math.isfinite(initial_angle):
+        raise TrajectoryError(f'{kind}: initial angle {initial_angle} is not finite')
+    lim = limits if isinstance(limits, TrajectoryLimits) else build_section(
+        TrajectoryLimits, limits, 'limits')
+    built: object
+    if params is None or isinstance(params, Mapping):
+        built = build_section(cls, params, kind)
+    elif isinstance(params, cls):
+        built = params
+    else:
+        msg = f'{kind}: expected {cls.__name__} or a mapping, got {type(params).__name__}'
+        raise TrajectoryError(msg)
+    if isinstance(built, PtpParams):
+        return PointToPoint(built, initial_angle=initial_angle, limits=lim)
+    if isinstance(built, SineParams):
+        return SumOfSines(
+            built.offset, ((built.amplitude, built.omega, built.phase),),
+            duration=built.duration, blend_time=built.blend_time,
+            initial_angle=initial_angle, limits=lim, name=kind,
+        )
+    assert isinstance(built, MultiSineParams)
+    comps = tuple(zip(built.amplitudes, built.omegas, built.phases, strict=True))
+    return SumOfSines(
+        built.offset, comps, duration=built.duration, blend_time=built.blend_time,
+        initial_angle=initial_angle, limits=lim, name=kind,
+    )

@@ -1,0 +1,41 @@
+# Controller preset "tuned" (the default): gains derived from the NominalPlant by the rule in
+# barrel_ros/core/control/presets.py (see its module docstring and ControllerPreset.describe()).
+# This file holds only the rule's inputs:
+#   k2 = 3λ, k1 = 3λ², k0 = λ³                     (surface poles at (p + λ)³)
+#   φ10 = phi10_scale·φ1(θ*), φ20 = phi20_scale·φ2(θ*), c_v = cv_scale·ω_h²(θ*)
+#   ω0 = min(omega0_per_lambda·λ, largest ω0 with sd(ξ̂3) ≤ ε/noise_ratio, max_omega0_t/T)
+#   L = jerk_factor · max |x‴d| of the default trajectories (or jerk_bound if > 0)
+preset:
+  name: tuned
+  kind: derived
+  allow_non_hurwitz: false
+  description: surface (p+20)^3, φ10 from the nominal valve/cylinder model, ω0 from the noise floor
+smc:
+  surface_bandwidth: {value: 20.0, unit: rad/s, source: control_design.md §3}
+  ks: {value: 30.0, unit: 1/s, source: control_design.md §3}
+  ksw: {value: 1000.0, unit: deg/s^3, source: control_design.md §3}
+  epsilon: {value: 20.0, unit: deg/s^2, source: control_design.md §3}
+  design_angle: {value: 37.5, unit: deg, source: mid-range (cylinder ⟂ lever)}
+  phi10_scale: {value: 1.0, unit: '1', source: designed}
+  phi20_scale: {value: 1.0, unit: '1', source: designed}
+  cv_scale: {value: 1.0, unit: '1', source: control_design.md §3 (c_v = ω_h²)}
+  u_max: {value: 10.0, unit: V, source: paper}
+  max_loop_gain: {value: 0.5, unit: '1', source: designed}
+pivf:
+  # The PIVF baseline keeps the paper's gains (per encoder count): it is the comparison.
+  kp: {value: 0.02, unit: V/count, source: paper}
+  ki: {value: 0.005, unit: V/(count*s), source: paper}
+  kv: {value: 0.004, unit: V*s/count, source: paper}
+  u_max: {value: 10.0, unit: V, source: paper}
+observer:
+  omega0_per_lambda: {value: 2.0, unit: '1', source: control_design.md §4}
+  noise_ratio: {value: 10.0, unit: '1', source: control_design.md §4}
+  max_omega0_t: {value: 0.1, unit: '1', source: control_design.md §4}
+  jerk_factor: {value: 1.5, unit: '1', source: control_design.md §4}
+  jerk_bound: {value: 0.0, unit: rad/s^3, source: 0 = from the default trajectories}
+  h1: {value: 1.1, unit: '1', source: Levant 2003 non-recursive n=2}
+  h2: {value: 2.12, unit: '1', source: Levant 2003 non-recursive n=2}
+  h3: {value: 2.0, unit: '1', source: Levant 2003 non-recursive n=2}
+  ramp_time: {value: 0.2, unit: s, source: control_design.md §6}
+  max_velocity: {value: 2.0, unit: rad/s, source: estimate}
+  max_acceleration: {value: 40.0, unit: rad/s^2, source: estimate}

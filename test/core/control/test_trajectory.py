@@ -1,0 +1,188 @@
+import math
+
+import pytest
+
+from barrel_ros.core.control.trajectory import (
+    PtpParams,
+    Reference,
+    TrajectoryLimits,
+    make_trajectory,
+    peak_values,
+    septic,
+)
+from barrel_ros.core.errors import ParameterError, TrajectoryError
+
+DEG = math.pi / 180.0
+
+
+def _central(f, t, h):
+    return (f(t + h) - f(t - h)) / (2.0 * h)
+
+
+def _check_derivatives(traj, times, h=1e-5):
+    """Each analytic derivative against the central difference of the one below it."""
+    for t in times:
+        ref = traj.sample(t)
+        dv = _central(lambda x: traj.sample(x).position, t, h)
+        da = _central(lambda x: traj.sample(x).velocity, t, h)
+        dj = _central(lambda x: traj.sample(x).acceleration, t, h)
+        # Central-difference error is h²/6·|next derivative| (< 1e-9 here) plus rounding.
+        assert ref.velocity == pytest.approx(dv, abs=1e-7), t
+        assert ref.acceleration == pytest.approx(da, abs=1e-6), t
+        assert ref.jerk == pytest.approx(dj, abs=1e-5), t
+
+
+def test_septic_smoothstep_has_zero_derivatives_at_both_ends_and_unit_rise():
+    assert septic(0.0) == (0.0, 0.0, 0.0, 0.0)
+    assert septic(1.0) == (1.0, 0.0, 0.0, 0.0)
+    # The polynomial itself at the ends (not the clipped branches).
+    for tau in (1e-9, 1.0 - 1e-9):
+        _, ds, dds, ddds = septic(tau)
+        assert abs(ds) < 1e-6
+        assert abs(dds) < 1e-6
+        assert abs(ddds) < 1e-5
+    assert septic(0.5)[0] == pytest.approx(0.5)
+    assert septic(0.5)[1] == pytest.approx(140.0 / 64.0)  # peak speed of the septic
+
+
+@pytest.mark.parametrize('kind', ['ptp', 'sine', 'multisine'])
+def test_analytic_derivatives_match_central_differences(kind):
+    traj = make_trajectory(kind, initial_angle=30 * DEG)
+    times = [0.37 + 0.613 * i for i in range(int(traj.duration / 0.613))]
+    _check_derivatives(traj, times)
+
+
+def test_blend_in_starts_at_rig_angle_at_rest_and_joins_nominal_at_blend_time():
+    blend = 4.0
+    traj = make_trajectory('sine', initial_angle=33 * DEG)
+    start = traj.sample(0.0)
+    assert start == Reference(33 * DEG, 0.0, 0.0, 0.0)
+    # Just after 0 every derivative is still ~0 (no step for the rig to follow).
+    early = traj.sample(1e-4)
+    assert abs(early.velocity) < 1e-9
+    assert abs(early.acceleration) < 1e-6
+    # At and after the blend the reference is the paper's 36 + 6 sin(0.5πt) deg.
+    for t in (blend, blend + 0.1, 7.3):
+        ref = traj.sample(t)
+        w = 0.5 * math.pi
+        assert ref.position == pytest.approx((36 + 6 * math.sin(w * t)) * DEG, abs=1e-12)
+        assert ref.velocity == pytest.approx(6 * DEG * w * math.cos(w * t), abs=1e-12)
+        assert ref.jerk == pytest.approx(-6 * DEG * w**3 * math.cos(w * t), abs=1e-12)
+
+
+@pytest.mark.parametrize('kind', ['ptp', 'sine', 'multisine'])
+def test_reference_is_continuous_up_to_jerk_everywhere(kind):
+    traj = make_trajectory(kind, initial_angle=25 * DEG)
+    dt = 1e-4
+    prev = traj.sample(-dt)
+    worst = [0.0, 0.0, 0.0, 0.0]
+    t = 0.0
+    while t < traj.duration:
+        ref = traj.sample(t)
+        for i, (a, b) in enumerate(zip(
+                (ref.position, ref.velocity, ref.acceleration, ref.jerk),
+                (prev.position, prev.velocity, prev.acceleration, prev.jerk), strict=True)):
+            worst[i] = max(worst[i], abs(a - b))
+        prev = ref
+        t += dt
+    # A continuous signal changes by ≤ dt·sup|next derivative| per step; a jump would not
+    # shrink with dt (for example a quintic's jerk step 60·Δ/T³ ≈ 1.2 rad/s³). The snap of the
+    # septic pieces is ≤ 840·Δ/T⁴ (< 15 rad/s⁴ here) and of the sines Σ Aω⁴ (< 0.3 rad/s⁴).
+    peak = peak_values(traj, step=dt)
+    assert worst[1] <= 1.01 * peak.acceleration * dt
+    assert worst[2] <= 1.01 * peak.jerk * dt
+    assert worst[3] < 20 * dt
+
+
+@pytest.mark.parametrize('kind', ['ptp', 'sine', 'multisine'])
+def test_no_jump_at_blend_and_phase_junctions(kind):
+    traj = make_trajectory(kind, initial_angle=25 * DEG)
+    junctions = [0.0, traj.params.blend_time if kind == 'ptp' else 4.0]
+    if kind == 'ptp':
+        p = traj.params
+        junctions += [p.settle, p.settle + p.move_time, p.settle + p.move_time + p.dwell,
+                      p.settle + p.move_time + p.dwell + p.return_time]
+    d = 1e-7
+    for tj in junctions:
+        a, b = traj.sample(tj - d), traj.sample(tj + d)
+        for x, y in ((a.position, b.position), (a.velocity, b.velocity),
+                     (a.acceleration, b.acceleration), (a.jerk, b.jerk)):
+            assert abs(x - y) < 100 * 2 * d, (tj, x, y)
+
+
+def test_ptp_has_ascending_hold_descending_hold_with_the_configured_timing():
+    p = PtpParams(start=20 * DEG, target=50 * DEG, settle=1.0, move_time=3.0, dwell=4.0,
+                  return_time=2.5, final_dwell=5.0, blend_time=0.5)
+    traj = make_trajectory('ptp', p)
+    assert traj.duration == pytest.approx(15.5)
+    assert traj.sample(2.5).velocity > 0.0          # ascending
+    assert traj.sample(6.0).position == pytest.approx(50 * DEG)
+    assert traj.sample(6.0).velocity == 0.0          # hold at target
+    assert traj.sample(9.0).velocity < 0.0           # descending
+    assert traj.sample(12.0).position == pytest.approx(20 * DEG)
+    # Septic peak speed: 2.1875·Δ/T.
+    assert traj.sample(2.5).velocity == pytest.approx(2.1875 * 30 * DEG / 3.0, rel=1e-12)
+    assert traj.sample(100.0) == Reference(20 * DEG, 0.0, 0.0, 0.0)
+
+
+def test_ptp_yaml_mapping_with_degree_units_is_converted():
+    traj = make_trajectory('ptp', {'target': {'value': 60, 'unit': 'deg'}})
+    assert traj.sample(traj.duration - 10.5).position == pytest.approx(60 * DEG)
+
+
+def test_multisine_defaults_are_the_papers_trajectory():
+    traj = make_trajectory('multisine')
+    t = 9.0
+    expected = 36 + 6 * (math.sin(0.5 * math.pi * t) + math.cos(0.6 * math.pi * t)
+                         + math.sin(0.2 * math.pi * t))
+    assert traj.sample(t).position == pytest.approx(expected * DEG, abs=1e-12)
+    assert traj.initial_angle == pytest.approx(42 * DEG)  # 36 + 6·cos 0
+
+
+@pytest.mark.parametrize(('kind', 'params'), [
+    ('ptp', {'target': {'value': 80, 'unit': 'deg'}}),
+    ('ptp', {'start': {'value': -1, 'unit': 'deg'}}),
+    ('sine', {'amplitude': {'value': 40, 'unit': 'deg'}}),
+    ('multisine', {'offset': {'value': 60, 'unit': 'deg'}}),
+])
+def test_targets_outside_the_rig_range_are_refused(kind, params):
+    with pytest.raises(TrajectoryError, match='outside the rig range'):
+        make_trajectory(kind, params)
+
+
+def test_initial_angle_outside_range_is_refused():
+    with pytest.raises(TrajectoryError, match='initial angle'):
+        make_trajectory('sine', initial_angle=-5 * DEG)
+
+
+def test_configurable_limits_change_what_is_refused():
+    lim = TrajectoryLimits(min_angle=0.0, max_angle=90 * DEG)
+    params = {'target': {'value': 80, 'unit': 'deg'}, 'move_time': 6.0, 'return_time': 6.0}
+    traj = make_trajectory('ptp', params, limits=lim)
+    assert peak_values(traj).position == pytest.approx(60 * DEG)
+    with pytest.raises(TrajectoryError, match='outside'):
+        make_trajectory('ptp', limits={'max_angle': {'value': 40, 'unit': 'deg'}})
+
+
+def test_too_fast_move_is_refused():
+    with pytest.raises(TrajectoryError, match='max_speed'):
+        make_trajectory('ptp', {'move_time': 0.5})
+
+
+def test_unknown_kind_and_bad_params_are_refused():
+    with pytest.raises(TrajectoryError, match='unknown trajectory kind'):
+        make_trajectory('square')
+    with pytest.raises(ParameterError, match=r'ptp\.dwell'):
+        make_trajectory('ptp', {'dwell': -1.0})
+    with pytest.raises(ParameterError, match=r'multisine\.phases'):
+        make_trajectory('multisine', {'phases': [0.0, 0.0]})
+    with pytest.raises(ParameterError, match=r'limits\.max_angle'):
+        make_trajectory('sine', limits={'max_angle': 0.0})
+
+
+def test_peak_values_of_the_paper_sine_after_blend():
+    traj = make_trajectory('sine', {'blend_time': 0.0})
+    peak = peak_values(traj, step=1e-3)
+    w = 0.5 * math.pi
+    assert peak.velocity == pytest.approx(6 * DEG * w, rel=1e-6)
+    assert peak.jerk == pytest.approx(6 * DEG * w**3, rel=1e-6)
