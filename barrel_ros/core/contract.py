@@ -1,0 +1,190 @@
+"""The suite's topic contract: names, message types, units, QoS, and how samples align.
+
+One table, shared by the offline closed loop (which writes bags directly) and the ROS 2 nodes
+(which publish and record the same topics), so both produce bags with exactly the same topics,
+types and QoS. Message types are named here as strings; the core imports none of them.
+
+**Alignment by sample.** Every stream that belongs to a 2 ms sample k carries a
+``std_msgs/Header`` whose ``stamp`` is the time of sample k as the plant stamped its encoder
+message (``k·Ts`` exactly in lockstep and offline runs; the plant's clock in real time). Nodes
+downstream copy that stamp into what they derive from the sample (reference, estimate,
+controller state), so joining streams on equal stamps aligns them exactly by sample; and
+``header.frame_id`` holds the sample index ``k`` as decimal text, so even wall-clock stamps align
+without arithmetic. The valve command the hardware takes is a bare ``std_msgs/Float64``; its
+stamped copy, with the stamp of the sample it was computed from, is the ``u`` entry of
+``/barrel/controller/state``.
+
+**Named vectors.** Streams with several scalars (reference and its derivatives, the estimate,
+the controller's internals, the emulator's ground truth) are ``sensor_msgs/JointState`` used as
+a stamped named vector: ``name[i]`` labels ``position[i]``, in the unit this table gives for it
+(``velocity`` and ``effort`` stay empty). The encoder is a true joint state:
+``name = ['barrel_elevation']``, ``position`` in rad.
+
+**Pressures** are ``sensor_msgs/FluidPressure``: absolute Pa as the message defines (the core's
+gauge pressure plus atmospheric), ``variance`` the sensor noise variance [Pa²].
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from enum import Enum
+
+#: Nanoseconds per second.
+NS = 1_000_000_000
+
+
+class Reliability(Enum):
+    """QoS reliability."""
+
+    RELIABLE = 'reliable'
+    BEST_EFFORT = 'best_effort'
+
+
+class Durability(Enum):
+    """QoS durability."""
+
+    VOLATILE = 'volatile'
+    TRANSIENT_LOCAL = 'transient_local'
+
+
+@dataclasses.dataclass(frozen=True)
+class QosSpec:
+    """A QoS profile (history is always KEEP_LAST with ``depth``)."""
+
+    reliability: Reliability
+    durability: Durability
+    depth: int
+
+
+#: Per-sample streams: every sample must arrive (lockstep needs it), only the latest few matter.
+SAMPLE_QOS = QosSpec(Reliability.RELIABLE, Durability.VOLATILE, 10)
+#: Run configuration: latched, so a late-joining recorder still gets it.
+LATCHED_QOS = QosSpec(Reliability.RELIABLE, Durability.TRANSIENT_LOCAL, 1)
+#: /diagnostics, as diagnostic_updater publishes it.
+DIAGNOSTICS_QOS = QosSpec(Reliability.RELIABLE, Durability.VOLATILE, 10)
+#: /clock, as rclpy's time source subscribes to it.
+CLOCK_QOS = QosSpec(Reliability.BEST_EFFORT, Durability.VOLATILE, 1)
+
+
+@dataclasses.dataclass(frozen=True)
+class Topic:
+    """One topic of the contract.
+
+    Attributes:
+        name: Topic name.
+        msgtype: ROS 2 message type, ``pkg/msg/Type``.
+        qos: QoS profile (publishers and the recorder use it).
+        publisher: Node that publishes it.
+        description: What it carries.
+        fields: For named vectors, ``(name, unit)`` of each entry in order.
+        per_sample: One message per 2 ms sample, stamped with that sample's time.
+        emulator_only: Published by the emulator only; the real rig has no such topic, and
+            nothing downstream of the plant may depend on it.
+        recorded: Part of the recorded bag.
+    """
+
+    name: str
+    msgtype: str
+    qos: QosSpec
+    publisher: str
+    description: str
+    fields: tuple[tuple[str, str], ...] = ()
+    per_sample: bool = True
+    emulator_only: bool = False
+    recorded: bool = True
+
+    @property
+    def field_names(self) -> list[str]:
+        """The ``name`` list of a named vector."""
+        return [name for name, _ in self.fields]
+
+
+ENCODER = Topic(
+    '/barrel/encoder', 'sensor_msgs/msg/JointState', SAMPLE_QOS, 'plant',
+    '14-bit absolute encoder angle of the barrel (the rig publishes it)',
+    fields=(('barrel_elevation', 'rad'),))
+PRESSURE_A = Topic(
+    '/barrel/pressure_a', 'sensor_msgs/msg/FluidPressure', SAMPLE_QOS, 'plant',
+    'Valve port A (cap side, P1) pressure, absolute Pa')
+PRESSURE_B = Topic(
+    '/barrel/pressure_b', 'sensor_msgs/msg/FluidPressure', SAMPLE_QOS, 'plant',
+    'Valve port B (rod side, P2) pressure, absolute Pa')
+VALVE_COMMAND = Topic(
+    '/barrel/valve_command', 'std_msgs/msg/Float64', SAMPLE_QOS, 'controller',
+    'Servo-valve voltage [V], ±10 V; the plant (or the rig) holds it until the next one',
+    per_sample=False)
+REFERENCE = Topic(
+    '/barrel/reference', 'sensor_msgs/msg/JointState', SAMPLE_QOS, 'trajectory',
+    'Desired angle and its first three derivatives for the sample',
+    fields=(('xd', 'rad'), ('xd_dot', 'rad/s'), ('xd_ddot', 'rad/s^2'),
+            ('xd_dddot', 'rad/s^3')))
+ESTIMATE = Topic(
+    '/barrel/estimate', 'sensor_msgs/msg/JointState', SAMPLE_QOS, 'observer',
+    'Extended state observer output ξ̂1, ξ̂2, ξ̂3 and the disturbance estimate d̂',
+    fields=(('xi1', 'rad'), ('xi2', 'rad/s'), ('xi3', 'rad/s^2'), ('d_hat', 'rad/s^2')))
+CONTROLLER_STATE = Topic(
+    '/barrel/controller/state', 'sensor_msgs/msg/JointState', SAMPLE_QOS, 'controller',
+    'Stamped command and controller internals: u [V], sliding variable s (NaN for PIVF), '
+    'the integral of the error, and 1.0 while the command saturates',
+    fields=(('u', 'V'), ('s', 'rad/s^2'), ('error_integral', 'rad*s'), ('saturated', '1')))
+GROUND_TRUTH = Topic(
+    '/barrel/ground_truth', 'sensor_msgs/msg/JointState', SAMPLE_QOS, 'plant',
+    "The emulator's true state at the sample (emulator only)",
+    fields=(('theta', 'rad'), ('omega', 'rad/s'), ('alpha', 'rad/s^2'),
+            ('chamber_a', 'Pa'), ('chamber_b', 'Pa'), ('port_a', 'Pa'), ('port_b', 'Pa'),
+            ('supply', 'Pa'), ('spool', '1'), ('u_applied', 'V'), ('disturbance', 'rad/s^2')),
+    emulator_only=True)
+RUN_CONFIG = Topic(
+    '/barrel/run_config', 'std_msgs/msg/String', LATCHED_QOS, 'launch',
+    'The run configuration (controller, preset, trajectory, seed, versions) as JSON',
+    per_sample=False)
+DIAGNOSTICS = Topic(
+    '/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', DIAGNOSTICS_QOS, 'every node',
+    'Health of each node (OK / WARN / ERROR / STALE), about 1 Hz', per_sample=False)
+CLOCK = Topic(
+    '/clock', 'rosgraph_msgs/msg/Clock', CLOCK_QOS, 'plant',
+    'Simulated time in lockstep mode (emulator only)', per_sample=False, emulator_only=True,
+    recorded=False)
+
+#: Every topic of the suite, in the order bags list them.
+TOPICS: tuple[Topic, ...] = (ENCODER, PRESSURE_A, PRESSURE_B, VALVE_COMMAND, REFERENCE,
+                             ESTIMATE, CONTROLLER_STATE, GROUND_TRUTH, RUN_CONFIG, DIAGNOSTICS,
+                             CLOCK)
+#: The topics a recorded bag holds.
+RECORDED: tuple[Topic, ...] = tuple(t for t in TOPICS if t.recorded)
+#: Topics the real rig publishes or takes (what a HIL bag can contain from the hardware side).
+RIG_TOPICS: tuple[Topic, ...] = (ENCODER, PRESSURE_A, PRESSURE_B, VALVE_COMMAND)
+
+
+def topic(name: str) -> Topic:
+    """Look up a topic of the contract by name.
+
+    Raises:
+        KeyError: With the known names, if ``name`` is not in the contract.
+    """
+    for t in TOPICS:
+        if t.name == name:
+            return t
+    msg = f'{name!r} is not in the topic contract; known topics: {[t.name for t in TOPICS]}'
+    raise KeyError(msg)
+
+
+def stamp_ns(index: int, sample_period: float) -> int:
+    """Exact stamp [ns] of sample ``index`` in lockstep/offline runs (k·Ts, integer ns)."""
+    return index * round(sample_period * NS)
+
+
+def markdown_table() -> str:
+    """The contract as a Markdown table (for the README)."""
+    rows = ['| topic | type | publisher | QoS | per sample | content |',
+            '|---|---|---|---|---|---|']
+    for t in TOPICS:
+        qos = f'{t.qos.reliability.value}, {t.qos.durability.value}, depth {t.qos.depth}'
+        content = t.description
+        if t.fields:
+            content += ': ' + ', '.join(f'`{n}` [{u}]' for n, u in t.fields)
+        if t.emulator_only:
+            content += ' *(emulator only)*'
+        rows.append(f'| `{t.name}` | `{t.msgtype}` | {t.publisher} | {qos} | '
+                    f'{"yes" if t.per_sample else "no"} | {content} |')
+    return '\n'.join(rows)

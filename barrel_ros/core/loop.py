@@ -1,0 +1,244 @@
+"""The closed loop in one process: plant, observer, controller and trajectory, sample by sample.
+
+This is the same data flow the ROS 2 suite runs across processes, in the same order, so a
+lockstep ROS run and an offline run of the same configuration and seed agree:
+
+1. the plant delivers measurement k (encoder, port pressures) stamped ``k·Ts``;
+2. the trajectory samples the reference at ``t_k`` (it was built, at k = 0, to blend in from
+   the first encoder angle);
+3. the observer updates with measurement k (initialised from it at k = 0);
+4. the controller computes command k from reference k, estimate k and the pressures;
+5. the plant holds command k (after its I/O delay) and advances to sample k+1.
+
+The observer runs whichever controller is active, so PIVF runs record estimates too.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import warnings
+from collections.abc import Callable, Iterator, Mapping
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from barrel_ros import __version__
+from barrel_ros.core.control.nominal import NominalPlant
+from barrel_ros.core.control.observer import Estimate, ExtendedStateObserver
+from barrel_ros.core.control.pivf import PivfController
+from barrel_ros.core.control.presets import ControllerPreset, load_preset
+from barrel_ros.core.control.smc import ControlOutput, SlidingModeController
+from barrel_ros.core.control.trajectory import Reference, Trajectory, make_trajectory
+from barrel_ros.core.errors import ParameterError
+from barrel_ros.core.rig.params import RigParameters, load_rig_parameters
+from barrel_ros.core.rig.plant import Measurement, RigEmulator, Truth
+
+FloatArray = npt.NDArray[np.float64]
+CONTROLLERS = ('smc', 'pivf')
+
+
+def nominal_plant(params: RigParameters) -> NominalPlant:
+    """The controller designer's nominal model of the rig described by ``params``.
+
+    Geometry, areas, inertia, valve gain, volumes, sensor resolution and noise are taken as
+    they are; the effective bulk modulus is the oil-with-air modulus at a mid pressure (3 MPa)
+    in series with the hose wall, and the supply is the relief's cracking pressure.
+    """
+    oil = params.oil
+    p_mid = 3e6
+    pa = oil.atmospheric
+    n = oil.air_polytropic
+    pabs = p_mid + pa
+    liquid = oil.bulk_modulus * (1.0 + oil.air_fraction * (pa / pabs) ** (1.0 / n)) / (
+        1.0 + oil.air_fraction * oil.bulk_modulus * pa ** (1.0 / n)
+        / (n * pabs ** ((n + 1.0) / n)))
+    beta = 1.0 / (1.0 / liquid + 1.0 / params.hose.wall_modulus)
+    hose = params.hose
+    return NominalPlant(
+        inertia=params.load.inertia, cap_area=params.cylinder.cap_area,
+        rod_area=params.cylinder.rod_area, stroke=params.cylinder.stroke,
+        lever_length=params.linkage.lever_length, base_distance=params.linkage.base_distance,
+        psi0=params.linkage.psi0, bulk_modulus=beta,
+        hose_volume=math.pi / 4.0 * hose.diameter**2 * hose.length,
+        dead_volume=params.cylinder.dead_volume_cap, port_volume=params.cylinder.port_volume,
+        leakage_coefficient=params.cylinder.internal_leakage,
+        valve_flow_gain=params.valve.rated_flow / math.sqrt(0.5 * params.valve.rated_drop)
+        / params.valve.input_limit,
+        supply_pressure=params.supply.relief_crack,
+        return_pressure=params.supply.tank_pressure,
+        encoder_quantum=2.0 * math.pi / (1 << params.sensors.encoder_bits),
+        pressure_noise_sd=params.sensors.pressure_noise * params.sensors.pressure_range,
+        sample_period=params.sensors.sample_period,
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class RunConfig:
+    """What a run is: it is recorded into every bag (``/barrel/run_config``) as JSON.
+
+    Attributes:
+        trajectory: ``ptp``, ``sine`` or ``multisine``.
+        controller: ``smc`` or ``pivf``.
+        preset: Controller preset name (``tuned``, ``paper``) or a YAML path.
+        seed: Sensor noise seed.
+        trajectory_params: Overrides of the trajectory's parameters (YAML-style mapping).
+        rig_params: Rig parameter YAML path (``None``: the built-in defaults).
+        duration: Run length [s] (``None``: the trajectory's own duration).
+    """
+
+    trajectory: str = 'ptp'
+    controller: str = 'smc'
+    preset: str = 'tuned'
+    seed: int = 0
+    trajectory_params: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    rig_params: str | None = None
+    duration: float | None = None
+
+    def validate(self) -> None:
+        """Reject unknown controllers and non-positive durations, naming the key."""
+        if self.controller not in CONTROLLERS:
+            msg = f'unknown controller {self.controller!r}; use one of {list(CONTROLLERS)}'
+            raise ParameterError('controller', msg)
+        if self.duration is not None and not (math.isfinite(self.duration)
+                                              and self.duration > 0.0):
+            raise ParameterError('duration', f'must be a positive number of seconds, got '
+                                             f'{self.duration!r}')
+
+    def to_json(self) -> str:
+        """JSON text of the configuration plus the package version."""
+        data = dataclasses.asdict(self)
+        data['trajectory_params'] = dict(self.trajectory_params)
+        data['barrel_ros_version'] = __version__
+        return json.dumps(data, sort_keys=True)
+
+    @classmethod
+    def from_json(cls, text: str) -> RunConfig:
+        """Parse what :meth:`to_json` wrote (unknown keys are ignored)."""
+        data = json.loads(text)
+        names = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: v for k, v in data.items() if k in names})
+
+
+@dataclasses.dataclass(frozen=True)
+class SampleRecord:
+    """Everything that happened at one sample.
+
+    Attributes:
+        measurement: What the rig delivered.
+        truth: The emulator's ground truth.
+        reference: The desired motion.
+        estimate: The observer's output.
+        control: The controller's output (its ``u`` went to the plant).
+        error_integral: The controller's integral of the error [rad·s].
+    """
+
+    measurement: Measurement
+    truth: Truth
+    reference: Reference
+    estimate: Estimate
+    control: ControlOutput
+    error_integral: float
+
+
+class ClosedLoop:
+    """Plant, observer, controller and trajectory wired together for one run.
+
+    Args:
+        config: The run.
+        rig_params: Rig parameters (default: loaded from ``config.rig_params``).
+    """
+
+    def __init__(self, config: RunConfig, *, rig_params: RigParameters | None = None) -> None:
+        config.validate()
+        self.config = config
+        self.rig_params = rig_params or load_rig_parameters(config.rig_params)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter('always')
+            self.preset: ControllerPreset = load_preset(config.preset,
+                                                        plant=nominal_plant(self.rig_params))
+        self.warnings = [str(w.message) for w in caught]
+        self.rig = RigEmulator(self.rig_params, seed=config.seed)
+        self.observer: ExtendedStateObserver = self.preset.make_observer()
+        self.controller: SlidingModeController | PivfController = (
+            self.preset.make_smc() if config.controller == 'smc' else self.preset.make_pivf())
+        start = make_trajectory(config.trajectory, config.trajectory_params)
+        self._first = self.rig.reset(start.initial_angle)
+        self.trajectory: Trajectory = make_trajectory(
+            config.trajectory, config.trajectory_params, initial_angle=self._first.angle)
+        duration = config.duration if config.duration is not None else self.trajectory.duration
+        self.samples = round(duration / self.rig.sample_period)
+
+    def records(self) -> Iterator[SampleRecord]:
+        """Run the loop, yielding one :class:`SampleRecord` per sample."""
+        m = self._first
+        ts = self.rig.sample_period
+        for k in range(self.samples):
+            ref = self.trajectory.sample(k * ts)
+            if k == 0:
+                est = self.observer.initialize(m.angle, m.pressure_a, m.pressure_b)
+            else:
+                est = self.observer.update(m.angle, m.pressure_a, m.pressure_b)
+            if isinstance(self.controller, SlidingModeController):
+                out = self.controller.update(ref, est, m.pressure_a, m.pressure_b)
+            else:
+                out = self.controller.update(ref, m.angle)
+            yield SampleRecord(m, self.rig.truth(), ref, est, out, self.controller.integral)
+            m = self.rig.step(out.u)
+
+
+@dataclasses.dataclass(frozen=True)
+class RunResult:
+    """A run as arrays, one row per sample (SI units).
+
+    Attributes:
+        time: Sample times [s].
+        angle: Encoder angle [rad].
+        true_angle: True angle [rad].
+        reference: xd, ẋd, ẍd, x‴d columns.
+        command: Valve command [V].
+        sliding: Sliding variable (NaN for PIVF).
+        pressure_a: Sensed port A pressure [Pa].
+        pressure_b: Sensed port B pressure [Pa].
+        estimate: ξ̂1, ξ̂2, ξ̂3, d̂ columns.
+        true_velocity: True θ̇ [rad/s].
+        true_disturbance: True d1 [rad/s²].
+    """
+
+    time: FloatArray
+    angle: FloatArray
+    true_angle: FloatArray
+    reference: FloatArray
+    command: FloatArray
+    sliding: FloatArray
+    pressure_a: FloatArray
+    pressure_b: FloatArray
+    estimate: FloatArray
+    true_velocity: FloatArray
+    true_disturbance: FloatArray
+
+    @property
+    def error(self) -> FloatArray:
+        """Tracking error e = θ − θd [rad] (true angle; the encoder adds ±half a count)."""
+        return self.true_angle - self.reference[:, 0]
+
+
+def run_closed_loop(config: RunConfig, *,
+                    sink: Callable[[SampleRecord], None] | None = None,
+                    rig_params: RigParameters | None = None) -> RunResult:
+    """Run ``config`` as fast as possible; pass every sample to ``sink`` (e.g. a bag writer)."""
+    loop = ClosedLoop(config, rig_params=rig_params)
+    rows = np.empty((loop.samples, 17))
+    for i, r in enumerate(loop.records()):
+        if sink is not None:
+            sink(r)
+        ref, est, m, t = r.reference, r.estimate, r.measurement, r.truth
+        rows[i] = (m.time, m.angle, t.angle, ref.position, ref.velocity, ref.acceleration,
+                   ref.jerk, r.control.u, r.control.s, m.pressure_a, m.pressure_b,
+                   est.position, est.velocity, est.acceleration, est.disturbance, t.velocity,
+                   t.disturbance)
+    return RunResult(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3:7], rows[:, 7], rows[:, 8],
+                     rows[:, 9], rows[:, 10], rows[:, 11:15], rows[:, 15], rows[:, 16])
+
