@@ -16,6 +16,7 @@ PACKAGE = 'barrel_ros'
 # One table for every executable: `ros2 run barrel_ros <name>` and the console script agree.
 EXECUTABLES = {
     'rig_report': 'barrel_ros.cli.rig_report:main',
+    'simulate': 'barrel_ros.cli.simulate:main',
 }
 
 setup(

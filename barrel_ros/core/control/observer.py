@@ -63,6 +63,8 @@ class ObserverParams:
         ramp_time: Time over which ω0 ramps up from 0 at start-up [s] (0 = no ramp).
         max_velocity: Clamp of the output ξ̂2 [rad/s].
         max_acceleration: Clamp of the output ξ̂3 [rad/s²].
+        pressure_cutoff: Corner ω_c of a critically damped second-order low-pass on P1, P2
+            before they enter b_k [rad/s]; 0 feeds the raw port pressures (the paper).
     """
 
     omega0: float = spec(40.0, 'rad/s', (0.1, 5000.0), 'control_design.md §4', 'ESO bandwidth')
@@ -78,6 +80,10 @@ class ObserverParams:
     )
     max_acceleration: float = spec(
         40.0, 'rad/s^2', (1e-3, 1e4), 'estimate', 'Clamp of ξ̂3 (pressure limit ≈ 8 rad/s²)'
+    )
+    pressure_cutoff: float = spec(
+        0.0, 'rad/s', (0.0, 1e4), 'designed',
+        'Port-pressure low-pass corner (0 = off); rejects the hose modes (78 Hz, aliased)'
     )
 
 
@@ -198,6 +204,8 @@ class ExtendedStateObserver:
         self._c2 = t * p.h2 * p.levant_gain ** (2.0 / 3.0)
         self._c3 = t * p.h1 * p.levant_gain
         self._full_gains = discrete_gains(p.omega0, t)
+        # two cascaded first-order sections with the matched pole e^{−ω_c·T}
+        self._lp = math.exp(-p.pressure_cutoff * t) if p.pressure_cutoff > 0.0 else 0.0
         self._ramp_steps = p.ramp_time / t
         self.reset()
 
@@ -215,6 +223,19 @@ class ExtendedStateObserver:
         """Forget the state; the next :meth:`update` (or :meth:`initialize`) starts afresh."""
         self._k = -1
         self._x1 = self._x2 = self._xe = self._b = 0.0
+        self._f1 = [0.0, 0.0]
+        self._f2 = [0.0, 0.0]
+
+    def _filter(self, p1: float, p2: float) -> tuple[float, float]:
+        """Low-pass the port pressures (identity when ``pressure_cutoff`` is 0)."""
+        a = self._lp
+        if a == 0.0:
+            return p1, p2
+        f1, f2 = self._f1, self._f2
+        for i, p in enumerate((p1, p2)):
+            f1[i] = a * f1[i] + (1.0 - a) * p
+            f2[i] = a * f2[i] + (1.0 - a) * f1[i]
+        return f2[0], f2[1]
 
     def model_acceleration(self, y: float, p1: float, p2: float) -> float:
         """B = a(y)·(A1·P1 − A2·P2)/J [rad/s²] for angle ``y`` [rad] and port pressures [Pa]."""
@@ -240,6 +261,8 @@ class ExtendedStateObserver:
         _check(y0, p1, p2)
         if not math.isfinite(velocity):
             raise SignalError(f'observer velocity: initial velocity {velocity} is not finite')
+        self._f1 = [p1, p2]
+        self._f2 = [p1, p2]
         b = self.model_acceleration(y0, p1, p2)
         self._k = 0
         self._x1, self._x2, self._xe, self._b = y0, velocity, -b, b
@@ -283,7 +306,7 @@ class ExtendedStateObserver:
             self._xe = self._xe + l3 * sigma + self._c3 * sg
         else:
             self._x1, self._x2 = x1b, x2b
-        b = self.model_acceleration(y, p1, p2)
+        b = self.model_acceleration(y, *self._filter(p1, p2))
         self._b = b
         return self._output(b)
 

@@ -122,6 +122,7 @@ class ObserverRule:
         ramp_time: ω0 start-up ramp [s].
         max_velocity: Clamp of ξ̂2 [rad/s].
         max_acceleration: Clamp of ξ̂3 [rad/s²].
+        pressure_cutoff: Port-pressure low-pass corner [rad/s] (0 = off).
     """
 
     omega0_per_lambda: float = spec(2.0, '1', (0.5, 20.0), 'control_design.md §4', 'ω0/λ')
@@ -135,6 +136,8 @@ class ObserverRule:
     ramp_time: float = spec(0.2, 's', (0.0, 60.0), 'Khalil & Praly 2014', 'ω0 ramp')
     max_velocity: float = spec(2.0, 'rad/s', (1e-3, 100.0), 'estimate', 'Clamp of ξ̂2')
     max_acceleration: float = spec(40.0, 'rad/s^2', (1e-3, 1e4), 'estimate', 'Clamp of ξ̂3')
+    pressure_cutoff: float = spec(0.0, 'rad/s', (0.0, 1e4), 'designed',
+                                  'Port-pressure low-pass corner (0 = off)')
 
 
 @dataclass(frozen=True)
@@ -481,7 +484,8 @@ def tuned_params(
            'phi10': d.phi10, 'phi20': d.phi20, 'cv': d.cv, 'u_max': smc_rule.u_max}
     obs = {'omega0': d.omega0, 'levant_gain': d.levant_gain, 'h1': obs_rule.h1,
            'h2': obs_rule.h2, 'h3': obs_rule.h3, 'ramp_time': obs_rule.ramp_time,
-           'max_velocity': obs_rule.max_velocity, 'max_acceleration': obs_rule.max_acceleration}
+           'max_velocity': obs_rule.max_velocity, 'max_acceleration': obs_rule.max_acceleration,
+           'pressure_cutoff': obs_rule.pressure_cutoff}
     return (build_section(SmcParams, smc, 'smc (derived)'),
             build_section(ObserverParams, obs, 'observer (derived)'))
 
@@ -512,7 +516,9 @@ def describe(preset: ControllerPreset) -> str:
         f'  ESO ω0={o.omega0:.4g} rad/s (ω0·T={o.omega0 * t:.3g}, '
         f'pole z={math.exp(-o.omega0 * t):.5f})'
         f'  L={o.levant_gain:.4g} rad/s³ ({o.levant_gain / _DEG:.4g}°/s³)  '
-        f'(H3,H2,H1)=({o.h3:g}, {o.h2:g}, {o.h1:g})  ramp {o.ramp_time:g} s',
+        f'(H3,H2,H1)=({o.h3:g}, {o.h2:g}, {o.h1:g})  ramp {o.ramp_time:g} s'
+        + (f', pressure low-pass {o.pressure_cutoff / (2 * math.pi):.3g} Hz'
+           if o.pressure_cutoff > 0 else ', raw port pressures'),
         f'    clamps |ξ̂2| ≤ {o.max_velocity:g} rad/s, |ξ̂3| ≤ {o.max_acceleration:g} rad/s²',
     ]
     _, _, sd = observer_noise_sd(o.omega0, pl, theta)

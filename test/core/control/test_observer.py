@@ -1,3 +1,4 @@
+import dataclasses
 import math
 
 import numpy as np
@@ -204,3 +205,22 @@ def test_noise_gain_matches_simulated_quantisation_noise():
     g_y, g_b = linear_noise_gains(40.0, T)
     assert xe.std() == pytest.approx(g_y * sd_y, rel=0.05)
     assert g_b > 1.0  # ξ̂3 = b_k + x̂e: at least the direct path
+
+
+def test_pressure_lowpass_attenuates_aliased_hose_ringing() -> None:
+    def ripple(cutoff: float) -> float:
+        obs = ExtendedStateObserver(dataclasses.replace(ObserverParams(), pressure_cutoff=cutoff,
+                                                ramp_time=0.0))
+        y = 0.6
+        xi3 = []
+        for k in range(2000):
+            p1 = 1.1e6 + 0.5e6 * math.sin(2 * math.pi * 90.0 * k * 0.002)
+            est = obs.update(y, p1, 6.2e6)
+            if k > 1000:
+                xi3.append(est.model_acceleration)
+        return max(xi3) - min(xi3)
+
+    raw, filtered = ripple(0.0), ripple(2 * math.pi * 30.0)
+    # a critically damped 2nd-order low-pass at 30 Hz passes |H(90 Hz)| ≈ 0.1 (matched-z)
+    assert filtered < 0.2 * raw
+    assert raw > 0.0

@@ -1,0 +1,42 @@
+"""Record an offline closed-loop run into a contract bag."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from barrel_ros.bag import encode
+from barrel_ros.bag.writer import BagWriter
+from barrel_ros.core import contract
+from barrel_ros.core.loop import ClosedLoop, RunConfig, RunResult, SampleRecord, run_closed_loop
+
+#: Diagnostics period of the offline loop [samples] (1 Hz at 2 ms).
+DIAGNOSTICS_EVERY = 500
+
+
+def record_offline(config: RunConfig, bag: str | Path) -> RunResult:
+    """Run ``config`` offline and write every contract topic to the new bag ``bag``.
+
+    The bag holds what the ROS suite records: the run configuration (once, first), then per
+    sample k the encoder, both pressures, the ground truth, the reference, the estimate, the
+    controller state and the valve command, all stamped ``k·Ts``; and 1 Hz diagnostics.
+    """
+    probe = ClosedLoop(config)  # validates the configuration before the bag is created
+    ts = probe.rig.sample_period
+    atmospheric = probe.rig_params.oil.atmospheric
+    sd = probe.rig_params.sensors.pressure_noise * probe.rig_params.sensors.pressure_range
+    with BagWriter(bag) as writer:
+        writer.write(contract.RUN_CONFIG.name, 0, encode.string(config.to_json()))
+
+        def sink(record: SampleRecord) -> None:
+            k = record.measurement.index
+            stamp = contract.stamp_ns(k, ts)
+            for topic, data in encode.encode_sample(record, stamp, atmospheric=atmospheric,
+                                                    pressure_variance=sd * sd):
+                writer.write(topic.name, stamp, data)
+            if k % DIAGNOSTICS_EVERY == 0:
+                level = 0 if not record.control.saturated else 1
+                writer.write(contract.DIAGNOSTICS.name, stamp, encode.diagnostics(stamp, [
+                    (level, 'barrel_ros/offline_loop', 'saturated' if level else 'running',
+                     {'sample': str(k), 'u': f'{record.control.u:.3f}'})]))
+
+        return run_closed_loop(config, sink=sink, rig_params=probe.rig_params)

@@ -1,0 +1,99 @@
+"""The offline loop's bag: rosbag2 MCAP v9 with every contract topic, aligned by sample."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from barrel_ros.bag.errors import BagError
+from barrel_ros.bag.offline import record_offline
+from barrel_ros.bag.reader import read_bag
+from barrel_ros.core import contract
+from barrel_ros.core.loop import RunConfig
+
+DURATION = 2.0
+SAMPLES = 1000
+
+
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp('bags') / 'sine_smc'
+    record_offline(RunConfig('sine', 'smc', 'tuned', seed=4, duration=DURATION), path)
+    return path
+
+
+def test_metadata_is_version_9_mcap_with_explicit_qos(bag: Path) -> None:
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['version'] == 9
+    assert meta['storage_identifier'] == 'mcap'
+    topics = {t['topic_metadata']['name']: t['topic_metadata']
+              for t in meta['topics_with_message_count']}
+    for name, md in topics.items():
+        assert md['offered_qos_profiles'], name
+        assert md['type_description_hash'].startswith('RIHS01_')
+    assert topics['/barrel/run_config']['offered_qos_profiles'][0]['durability'] == (
+        'transient_local')
+
+
+def test_bag_has_every_recorded_topic_with_its_type_and_count(bag: Path) -> None:
+    series = read_bag(bag)
+    assert set(series) == {t.name for t in contract.RECORDED}
+    for t in contract.RECORDED:
+        assert series[t.name].msgtype == t.msgtype
+        if t.per_sample or t is contract.VALVE_COMMAND:
+            assert len(series[t.name]) == SAMPLES, t.name
+    assert len(series['/barrel/run_config']) == 1
+    assert len(series['/diagnostics']) == SAMPLES // 500
+
+
+def test_per_sample_streams_align_by_stamp_and_index(bag: Path) -> None:
+    series = read_bag(bag)
+    expected = np.arange(SAMPLES, dtype=np.int64)
+    for t in contract.RECORDED:
+        if t.per_sample:
+            s = series[t.name]
+            assert np.array_equal(s.index, expected), t.name
+            assert np.array_equal(s.stamp_ns, expected * 2_000_000), t.name
+
+
+def test_recorded_values_are_physical_and_consistent(bag: Path) -> None:
+    series = read_bag(bag)
+    enc = series['/barrel/encoder'].column('barrel_elevation')
+    truth = series['/barrel/ground_truth']
+    assert np.max(np.abs(enc - truth.column('theta'))) <= np.pi / 16384 + 1e-12
+    pa = series['/barrel/pressure_a'].values[:, 0]
+    assert np.all(pa > 101325.0 - 1.0)  # absolute pressure
+    u_state = series['/barrel/controller/state'].column('u')
+    u_cmd = series['/barrel/valve_command'].values[:, 0]
+    assert np.array_equal(u_state, u_cmd)
+    config = RunConfig.from_json(series['/barrel/run_config'].texts[0])
+    assert (config.trajectory, config.controller, config.seed) == ('sine', 'smc', 4)
+
+
+def test_mcap_ros2_decodes_every_message(bag: Path) -> None:
+    count = 0
+    with (bag / f'{bag.name}.mcap').open('rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, channel, _, msg in reader.iter_decoded_messages():
+            assert msg is not None, channel.topic
+            count += 1
+    assert count == sum(len(s) for s in read_bag(bag).values())
+
+
+def test_same_seed_gives_the_same_bag_contents(bag: Path, tmp_path: Path) -> None:
+    again = tmp_path / 'again'
+    record_offline(RunConfig('sine', 'smc', 'tuned', seed=4, duration=DURATION), again)
+    a, b = read_bag(bag), read_bag(again)
+    for name in a:
+        assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
+        assert np.array_equal(a[name].log_ns, b[name].log_ns), name
+
+
+def test_an_existing_bag_is_never_overwritten(bag: Path) -> None:
+    before = (bag / 'metadata.yaml').read_bytes()
+    with pytest.raises(BagError, match='exists already'):
+        record_offline(RunConfig('sine', 'smc', 'tuned', duration=0.1), bag)
+    assert (bag / 'metadata.yaml').read_bytes() == before

@@ -1,0 +1,94 @@
+"""The offline closed loop: tracking, determinism, configuration."""
+
+import math
+
+import numpy as np
+import pytest
+
+from barrel_ros.core.errors import ParameterError
+from barrel_ros.core.loop import ClosedLoop, RunConfig, nominal_plant, run_closed_loop
+from barrel_ros.core.rig.params import RigParameters
+
+DEG = math.pi / 180.0
+
+
+@pytest.fixture(scope='module')
+def sine_smc() -> object:
+    return run_closed_loop(RunConfig('sine', 'smc', 'tuned', seed=1, duration=8.0))
+
+
+def test_tuned_smc_tracks_the_sine_within_a_quarter_degree(sine_smc: object) -> None:
+    r = sine_smc
+    after_blend = r.time >= 4.0  # type: ignore[attr-defined]
+    err = r.error[after_blend]  # type: ignore[attr-defined]
+    assert np.max(np.abs(err)) < 0.25 * DEG
+    # the reference really moves: ±6° at 0.25 Hz
+    assert np.ptp(r.reference[after_blend, 0]) > 10.0 * DEG  # type: ignore[attr-defined]
+
+
+def test_pivf_tracks_the_sine_within_three_degrees() -> None:
+    r = run_closed_loop(RunConfig('sine', 'pivf', 'paper', seed=1, duration=8.0))
+    err = r.error[r.time >= 4.0]
+    assert np.max(np.abs(err)) < 3.0 * DEG
+    assert np.max(np.abs(err)) > 0.3 * DEG  # and is clearly worse than the SMC
+
+
+def test_ptp_ascent_tracks_and_holds() -> None:
+    r = run_closed_loop(RunConfig('ptp', 'smc', 'tuned', seed=2, duration=9.0))
+    moving = np.abs(r.reference[:, 1]) > 1e-4
+    assert moving.any()
+    assert np.max(np.abs(r.error)) < 0.5 * DEG
+    final = r.time > 8.0
+    assert np.max(np.abs(r.error[final])) < 0.1 * DEG
+
+
+def test_observer_estimates_velocity_in_closed_loop(sine_smc: object) -> None:
+    r = sine_smc
+    after = r.time >= 2.0  # type: ignore[attr-defined]
+    v_err = r.estimate[after, 1] - r.true_velocity[after]  # type: ignore[attr-defined]
+    peak_v = np.max(np.abs(r.true_velocity[after]))  # type: ignore[attr-defined]
+    assert np.sqrt(np.mean(v_err**2)) < 0.1 * peak_v
+
+
+def test_same_seed_gives_identical_runs_and_another_seed_differs() -> None:
+    cfg = RunConfig('multisine', 'smc', 'tuned', seed=5, duration=2.0)
+    a, b = run_closed_loop(cfg), run_closed_loop(cfg)
+    assert np.array_equal(a.command, b.command)
+    assert np.array_equal(a.pressure_a, b.pressure_a)
+    c = run_closed_loop(RunConfig('multisine', 'smc', 'tuned', seed=6, duration=2.0))
+    assert not np.array_equal(a.pressure_a, c.pressure_a)
+
+
+def test_trajectory_blends_in_from_the_first_encoder_angle() -> None:
+    loop = ClosedLoop(RunConfig('sine', 'smc', 'tuned', duration=1.0))
+    first = next(loop.records())
+    assert first.reference.position == pytest.approx(first.measurement.angle, abs=1e-12)
+    assert first.reference.velocity == pytest.approx(0.0, abs=1e-9)
+
+
+def test_unknown_controller_is_rejected_with_its_key() -> None:
+    with pytest.raises(ParameterError, match='controller'):
+        RunConfig(controller='lqr').validate()
+
+
+@pytest.mark.parametrize('duration', [0.0, -1.0, float('nan')])
+def test_bad_duration_is_rejected(duration: float) -> None:
+    with pytest.raises(ParameterError, match='duration'):
+        RunConfig(duration=duration).validate()
+
+
+def test_run_config_round_trips_through_json() -> None:
+    cfg = RunConfig('ptp', 'pivf', 'paper', seed=3, trajectory_params={'target': 0.9},
+                    duration=4.0)
+    assert RunConfig.from_json(cfg.to_json()) == cfg
+
+
+def test_nominal_plant_follows_the_rig_parameters() -> None:
+    params = RigParameters()
+    nominal = nominal_plant(params)
+    assert nominal.inertia == params.load.inertia
+    assert nominal.moment_arm(0.6) == pytest.approx(0.2564 * 0.6831 * math.sin(
+        params.linkage.psi0 + 0.6) / math.sqrt(0.2564**2 + 0.6831**2 - 2 * 0.2564 * 0.6831 *
+                                               math.cos(params.linkage.psi0 + 0.6)))
+    # 30 L/min at 3.5 MPa per land and 10 V
+    assert nominal.valve_flow_gain == pytest.approx(5e-4 / math.sqrt(3.5e6) / 10.0)
