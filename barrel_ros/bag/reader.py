@@ -1,14 +1,27 @@
-"""Read contract bags back into numpy arrays, one :class:`TopicSeries` per topic."""
+"""Read contract bags back into numpy arrays, one :class:`TopicSeries` per topic.
+
+Reads the MCAP file sequentially (``mcap.stream_reader``) rather than through its summary, so
+the same path handles a finalised rosbag2 directory, a bare ``.mcap`` file, a directory whose
+recorder was killed before writing ``metadata.yaml``, and a file cut off mid-write: everything
+up to the last complete chunk is read, and :class:`BagInfo` says what was missing. Messages are
+decoded with rosbags' typestore (CDR); channels of types it does not know are listed, not read.
+"""
 
 from __future__ import annotations
 
 import dataclasses
+import struct
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from rosbags.rosbag2 import Reader, ReaderError
+import yaml
+from mcap.exceptions import McapError
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
+from rosbags.serde import SerdeError
+from rosbags.typesys.store import TypesysError
 
 from barrel_ros.bag.encode import TYPESTORE
 from barrel_ros.bag.errors import BagError
@@ -29,10 +42,10 @@ class TopicSeries:
         stamp_ns: Header stamps [ns] (−1 where the type has no header).
         index: Sample indices from ``header.frame_id`` (−1 where absent).
         values: One row per message: JointState ``position``, FluidPressure [Pa abs],
-            Float64 ``data``; empty columns for other types.
-        field_names: Column names of ``values`` (named vectors), else the type's field.
+            Float64 ``data``, DiagnosticArray highest level; NaN-padded.
+        field_names: Column names of ``values``.
         texts: ``std_msgs/String`` payloads (empty for other types).
-        qos: The offered QoS profiles recorded for the topic (YAML text or list).
+        qos: The offered QoS profiles recorded for the topic (YAML text), if any.
     """
 
     name: str
@@ -43,7 +56,7 @@ class TopicSeries:
     values: FloatArray
     field_names: tuple[str, ...]
     texts: tuple[str, ...]
-    qos: Any
+    qos: str | None
 
     def __len__(self) -> int:
         return int(self.log_ns.shape[0])
@@ -57,6 +70,79 @@ class TopicSeries:
         if field not in self.field_names:
             raise BagError(f'{self.name} has no entry {field!r}; it has {list(self.field_names)}')
         return self.values[:, self.field_names.index(field)]
+
+
+@dataclasses.dataclass(frozen=True)
+class BagInfo:
+    """What was found when reading a bag.
+
+    Attributes:
+        path: The bag as given.
+        mcap: The MCAP file read.
+        metadata: Whether a rosbag2 ``metadata.yaml`` exists next to it.
+        complete: Whether the file ended with a valid MCAP footer (finalised).
+        messages: Messages read.
+        problems: Human-readable notes: truncation, missing metadata, undecodable channels.
+    """
+
+    path: Path
+    mcap: Path
+    metadata: bool
+    complete: bool
+    messages: int
+    problems: tuple[str, ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class Bag:
+    """A bag read into memory: its topics and what was found."""
+
+    series: dict[str, TopicSeries]
+    info: BagInfo
+
+    def require(self, *names: str) -> None:
+        """Raise a :class:`BagError` naming every missing topic and what the bag does have."""
+        missing = [n for n in names if n not in self.series or not len(self.series[n])]
+        if missing:
+            msg = (f'{self.info.path}: missing topic(s) {missing}; the bag has '
+                   f'{sorted(n for n, s in self.series.items() if len(s))}')
+            raise BagError(msg)
+
+
+def locate_mcap(path: str | Path) -> tuple[Path, Path | None]:
+    """Find the MCAP file of a bag: a ``.mcap`` file, or a rosbag2 directory.
+
+    Returns:
+        The MCAP file and the ``metadata.yaml`` (``None`` if absent).
+
+    Raises:
+        BagError: If ``path`` does not exist, or is a directory without an MCAP file.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f'{path}: no such bag (give a rosbag2 directory or a .mcap file)')
+    if path.is_file():
+        if path.suffix != '.mcap':
+            msg = f'{path}: not an MCAP file (barrel_ros bags are rosbag2 MCAP: *.mcap)'
+            raise BagError(msg)
+        meta = path.parent / 'metadata.yaml'
+        return path, meta if meta.is_file() else None
+    meta = path / 'metadata.yaml'
+    files: list[Path] = []
+    if meta.is_file():
+        try:
+            info = yaml.safe_load(meta.read_text())['rosbag2_bagfile_information']
+            files = [path / f for f in info.get('relative_file_paths', [])
+                     if str(f).endswith('.mcap')]
+        except (yaml.YAMLError, KeyError, TypeError):
+            files = []
+    if not files:
+        files = sorted(path.glob('*.mcap'))
+    if not files:
+        msg = (f'{path}: a directory without an MCAP file is not a bag (no metadata.yaml and '
+               'no *.mcap inside)')
+        raise BagError(msg)
+    return files[0], meta if meta.is_file() else None
 
 
 def _decode(msgtype: str, msg: Any) -> tuple[int, int, list[float], tuple[str, ...], str]:
@@ -80,41 +166,89 @@ def _decode(msgtype: str, msg: Any) -> tuple[int, int, list[float], tuple[str, .
     return stamp, index, values, names, text
 
 
-def read_bag(path: str | Path, topics: list[str] | None = None) -> dict[str, TopicSeries]:
-    """Read every (or the named) topics of the rosbag2 directory ``path``.
+@dataclasses.dataclass
+class _Rows:
+    msgtype: str
+    qos: str | None
+    rows: list[tuple[int, int, int, list[float], str]] = dataclasses.field(default_factory=list)
+    names: tuple[str, ...] = ()
+
+
+def open_bag(path: str | Path, topics: list[str] | None = None) -> Bag:
+    """Read every (or the named) topics of a bag, as far as it is intact.
 
     Raises:
-        BagError: If ``path`` is not a readable rosbag2 bag.
+        BagError: If ``path`` is not a bag, or holds no readable MCAP data at all.
     """
-    path = Path(path)
+    mcap_path, meta = locate_mcap(path)
+    problems: list[str] = []
+    if meta is None:
+        problems.append('no metadata.yaml: the bag was not finalised (recorder killed?); '
+                        'read from the MCAP file directly')
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    data: dict[int, _Rows] = {}
+    undecodable: set[str] = set()
+    complete = False
+    count = 0
     try:
-        reader = Reader(path)
-        reader.open()
-    except ReaderError as err:
-        raise BagError(f'{path}: not a readable rosbag2 bag ({err})') from err
+        with mcap_path.open('rb') as stream:
+            for record in StreamReader(stream).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                elif isinstance(record, Message):
+                    count += _take(record, schemas, channels, data, topics, undecodable)
+            complete = True
+    except (McapError, struct.error, EOFError, ValueError) as err:
+        if count == 0 and not channels:
+            raise BagError(f'{mcap_path}: not readable as MCAP ({err})') from err
+        problems.append(f'truncated: the MCAP file ends mid-record ({type(err).__name__}); '
+                        f'read {count} messages up to the last complete chunk')
+    if undecodable:
+        problems.append(f'not decoded (unknown message types): {sorted(undecodable)}')
+    series = {ch.topic: _series(ch.topic, data[cid]) for cid, ch in channels.items()
+              if cid in data}
+    info = BagInfo(Path(path), mcap_path, meta is not None, complete, count, tuple(problems))
+    return Bag(series, info)
+
+
+def _take(record: Message, schemas: dict[int, Schema], channels: dict[int, Channel],
+          data: dict[int, _Rows], topics: list[str] | None, undecodable: set[str]) -> int:
+    channel = channels.get(record.channel_id)
+    if channel is None or (topics is not None and channel.topic not in topics):
+        return 0
+    schema = schemas.get(channel.schema_id)
+    msgtype = schema.name if schema is not None else ''
     try:
-        rows: dict[str, list[tuple[int, int, int, list[float], str]]] = {}
-        names: dict[str, tuple[str, ...]] = {}
-        conns = [c for c in reader.connections if topics is None or c.topic in topics]
-        for conn, log_ns, raw in reader.messages(connections=conns):
-            msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
-            stamp, index, values, fields, text = _decode(conn.msgtype, msg)
-            rows.setdefault(conn.topic, []).append((log_ns, stamp, index, values, text))
-            names.setdefault(conn.topic, fields)
-        out = {}
-        for conn in conns:
-            data = rows.get(conn.topic, [])
-            width = max((len(r[3]) for r in data), default=0)
-            table = np.full((len(data), width), np.nan)
-            for i, r in enumerate(data):
-                table[i, :len(r[3])] = r[3]
-            out[conn.topic] = TopicSeries(
-                conn.topic, conn.msgtype,
-                np.array([r[0] for r in data], dtype=np.int64),
-                np.array([r[1] for r in data], dtype=np.int64),
-                np.array([r[2] for r in data], dtype=np.int64),
-                table, names.get(conn.topic, ()), tuple(r[4] for r in data if r[4]),
-                getattr(conn.ext, 'offered_qos_profiles', None))
-        return out
-    finally:
-        reader.close()
+        msg = TYPESTORE.deserialize_cdr(record.data, msgtype)
+    except (KeyError, TypesysError, SerdeError, ValueError, struct.error):
+        undecodable.add(f'{channel.topic} ({msgtype or "no schema"})')
+        return 0
+    rows = data.get(channel.id)
+    if rows is None:
+        rows = data[channel.id] = _Rows(msgtype, channel.metadata.get('offered_qos_profiles'))
+    stamp, index, values, names, text = _decode(msgtype, msg)
+    rows.rows.append((record.log_time, stamp, index, values, text))
+    if not rows.names:
+        rows.names = names
+    return 1
+
+
+def _series(topic: str, rows: _Rows) -> TopicSeries:
+    width = max((len(r[3]) for r in rows.rows), default=0)
+    table = np.full((len(rows.rows), width), np.nan)
+    for i, r in enumerate(rows.rows):
+        table[i, :len(r[3])] = r[3]
+    return TopicSeries(
+        topic, rows.msgtype,
+        np.array([r[0] for r in rows.rows], dtype=np.int64),
+        np.array([r[1] for r in rows.rows], dtype=np.int64),
+        np.array([r[2] for r in rows.rows], dtype=np.int64),
+        table, rows.names, tuple(r[4] for r in rows.rows if r[4]), rows.qos)
+
+
+def read_bag(path: str | Path, topics: list[str] | None = None) -> dict[str, TopicSeries]:
+    """The topics of a bag (see :func:`open_bag` for what is tolerated)."""
+    return open_bag(path, topics).series
