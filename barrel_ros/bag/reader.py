@@ -21,7 +21,7 @@ from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 from rosbags.serde import SerdeError
-from rosbags.typesys.store import TypesysError
+from rosbags.typesys import TypesysError
 
 from barrel_ros.bag.encode import TYPESTORE
 from barrel_ros.bag.errors import BagError
