@@ -13,18 +13,19 @@ from barrel_ros.core.loop import ClosedLoop, RunConfig, RunResult, SampleRecord,
 DIAGNOSTICS_EVERY = 500
 
 
-def record_offline(config: RunConfig, bag: str | Path) -> RunResult:
+def record_offline(config: RunConfig, bag: str | Path, *, compress: bool = False) -> RunResult:
     """Run ``config`` offline and write every contract topic to the new bag ``bag``.
 
     The bag holds what the ROS suite records: the run configuration (once, first), then per
     sample k the encoder, both pressures, the ground truth, the reference, the estimate, the
     controller state and the valve command, all stamped ``k·Ts``; and 1 Hz diagnostics.
+    ``compress`` zstd-compresses the MCAP chunks.
     """
     probe = ClosedLoop(config)  # validates the configuration before the bag is created
     ts = probe.rig.sample_period
     atmospheric = probe.rig_params.oil.atmospheric
     sd = probe.rig_params.sensors.pressure_noise * probe.rig_params.sensors.pressure_range
-    with BagWriter(bag) as writer:
+    with BagWriter(bag, compress=compress) as writer:
         writer.write(contract.RUN_CONFIG.name, 0, encode.string(config.to_json()))
 
         def sink(record: SampleRecord) -> None:

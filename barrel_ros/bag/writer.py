@@ -22,7 +22,7 @@ from rosbags.interfaces import (
     QosReliability,
     QosTime,
 )
-from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer, WriterError
 
 from barrel_ros.bag.encode import TYPESTORE
 from barrel_ros.bag.errors import BagError
@@ -50,19 +50,23 @@ class BagWriter:
     Args:
         path: Bag directory to create (must not exist).
         topics: Topics to register (default: every recorded topic of the contract).
+        compress: zstd-compress each MCAP chunk (about 5× smaller; rosbag2 reads it as
+            ``compression_mode: storage``).
 
     Raises:
         BagError: If the directory exists already.
     """
 
     def __init__(self, path: str | Path,
-                 topics: tuple[contract.Topic, ...] = contract.RECORDED) -> None:
+                 topics: tuple[contract.Topic, ...] = contract.RECORDED, *,
+                 compress: bool = False) -> None:
         self.path = Path(path)
         if self.path.exists():
             msg = f'{self.path} exists already; choose a new bag directory (bags are never ' \
                   'overwritten)'
             raise BagError(msg)
         self.topics = topics
+        self.compress = compress
         self._writer: Writer | None = None
         self._connections: dict[str, Connection] = {}
         self.counts: dict[str, int] = {}
@@ -80,6 +84,8 @@ class BagWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
             writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+            if self.compress:
+                writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
             writer.open()
         except WriterError as err:
             raise BagError(f'{self.path}: {err}') from err

@@ -97,3 +97,13 @@ def test_an_existing_bag_is_never_overwritten(bag: Path) -> None:
     with pytest.raises(BagError, match='exists already'):
         record_offline(RunConfig('sine', 'smc', 'tuned', duration=0.1), bag)
     assert (bag / 'metadata.yaml').read_bytes() == before
+
+
+def test_compressed_bag_reads_back_the_same_values(bag: Path, tmp_path: Path) -> None:
+    small = tmp_path / 'zstd'
+    record_offline(RunConfig('sine', 'smc', 'tuned', seed=4, duration=DURATION), small,
+                   compress=True)
+    assert (small / 'zstd.mcap').stat().st_size < 0.5 * (bag / f'{bag.name}.mcap').stat().st_size
+    a, b = read_bag(bag), read_bag(small)
+    for name in a:
+        assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
