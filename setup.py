@@ -17,6 +17,9 @@ PACKAGE = 'barrel_ros'
 EXECUTABLES = {
     'rig_report': 'barrel_ros.cli.rig_report:main',
     'simulate': 'barrel_ros.cli.simulate:main',
+    'analyze': 'barrel_ros.cli.analyze:main',
+    'compare': 'barrel_ros.cli.compare:main',
+    'replay_offline': 'barrel_ros.cli.replay_offline:main',
 }
 
 setup(

@@ -32,9 +32,9 @@ PAPER = {
     'sine_error_max': (1.6, 0.8),
 }
 ROW_TITLES = {
-    'ptp_ascending_max': 'PTP ascending, max |e|',
+    'ptp_ascending_max': 'PTP ascending, max \\|e\\|',
     'ptp_steady_after_ascent': 'PTP steady error after ascent',
-    'ptp_descending_max': 'PTP descending, max |e|',
+    'ptp_descending_max': 'PTP descending, max \\|e\\|',
     'ptp_steady_after_descent': 'PTP steady error after descent',
     'sine_error_min': 'sine, most negative e',
     'sine_error_max': 'sine, most positive e',
@@ -134,7 +134,8 @@ def main() -> None:
         'seed': args.seed,
         'paper': {k: {'pivf': v[0], 'smc': v[1]} for k, v in PAPER.items()},
         'emulator': rows,
-        'runs': {traj: {name: {k: v for k, v in dataclasses.asdict(s).items() if k != 'report'}
+        'runs': {traj: {name: {k: v for k, v in dataclasses.asdict(s).items()
+                               if k != 'segments'}
                         for name, s in by_run.items()} for traj, by_run in results.items()},
         'wall_time_s': timing,
     }

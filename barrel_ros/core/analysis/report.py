@@ -19,15 +19,21 @@ from barrel_ros.core.analysis.metrics import (
     DESCENDING,
     HOLD_AFTER_ASCENT,
     HOLD_AFTER_DESCENT,
-    TrackingReport,
-    analyze_run,
 )
+from barrel_ros.core.analysis.segments import RunSegments, run_segments
+from barrel_ros.core.control.trajectory import MultiSineParams, PtpParams, SineParams
 
 FloatArray = npt.NDArray[np.float64]
 _DEG = 180.0 / math.pi
 
-#: Default blend-in excluded from sine analyses [s] (the trajectories' default blend time).
-SINE_BLEND = 4.0
+#: Default blend-in of sine runs [s] (the trajectories' default blend time).
+SINE_BLEND = SineParams().blend_time
+
+
+def default_blend(trajectory: str) -> float:
+    """The default blend-in time [s] of a trajectory kind."""
+    return {'ptp': PtpParams().blend_time, 'sine': SineParams().blend_time,
+            'multisine': MultiSineParams().blend_time}.get(trajectory, SINE_BLEND)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,7 +54,7 @@ class RunSummary:
         saturated_fraction: Fraction of samples at the valve limit.
         tv_rate: Total variation of u per second [V/s].
         hf_fraction: Fraction of u's power above 20 Hz.
-        report: The full metrics.
+        segments: The per-phase metrics behind the figures.
     """
 
     trajectory: str
@@ -64,21 +70,19 @@ class RunSummary:
     saturated_fraction: float
     tv_rate: float
     hf_fraction: float
-    report: TrackingReport
+    segments: RunSegments
 
 
-def _first(report: TrackingReport, label: str) -> tuple[float, float]:
-    phases = report.phase(label)
-    if not phases:
+def _first(segments: RunSegments, label: str) -> tuple[float, float]:
+    phase = segments.first(label)
+    if phase is None:
         return math.nan, math.nan
-    p = phases[0]
-    steady = p.steady.mean_abs * _DEG if p.steady is not None else math.nan
-    return p.error.max_abs * _DEG, steady
+    return phase.max_abs * _DEG, phase.steady_mean_abs * _DEG
 
 
 def summarize_run(time: npt.ArrayLike, true_angle: npt.ArrayLike, reference: npt.ArrayLike,
                   command: npt.ArrayLike, *, trajectory: str,
-                  blend_time: float = SINE_BLEND) -> RunSummary:
+                  blend_time: float | None = None) -> RunSummary:
     """Summarise a run.
 
     Args:
@@ -86,30 +90,34 @@ def summarize_run(time: npt.ArrayLike, true_angle: npt.ArrayLike, reference: npt
         true_angle: Barrel angle [rad] (true angle offline; the encoder angle for rig bags).
         reference: N×4 array of xd, ẋd, ẍd, x‴d (at least the first two columns) [rad, rad/s].
         command: Valve command [V].
-        trajectory: ``ptp`` (segmented into phases) or a sine kind (analysed after blend-in).
-        blend_time: Start-up excluded from sine analyses [s].
+        trajectory: ``ptp`` (segmented into phases; moves inside the blend-in are not the
+            commanded moves) or a sine kind (analysed after the blend-in).
+        blend_time: Start-up blend-in [s] (default: the trajectory kind's default).
 
     Returns:
         The summary.
     """
     ref = np.asarray(reference, dtype=np.float64)
+    blend = default_blend(trajectory) if blend_time is None else blend_time
     if trajectory == 'ptp':
-        report = analyze_run(time, true_angle, ref[:, 0], command, velocity_ref=ref[:, 1])
+        seg = run_segments(time, true_angle, ref[:, 0], command, trajectory='ptp',
+                           velocity_ref=ref[:, 1], blend_end=blend)
     else:
-        report = analyze_run(time, true_angle, ref[:, 0], command, exclude_before=blend_time)
-    asc_max, _ = _first(report, ASCENDING)
-    _, asc_steady = _first(report, HOLD_AFTER_ASCENT)
-    desc_max, _ = _first(report, DESCENDING)
-    _, desc_steady = _first(report, HOLD_AFTER_DESCENT)
-    e = report.error
+        seg = run_segments(time, true_angle, ref[:, 0], command, trajectory=trajectory,
+                           exclude_before=blend)
+    asc_max, _ = _first(seg, ASCENDING)
+    _, asc_steady = _first(seg, HOLD_AFTER_ASCENT)
+    desc_max, _ = _first(seg, DESCENDING)
+    _, desc_steady = _first(seg, HOLD_AFTER_DESCENT)
+    w = seg.whole
+    duration = w.t_end - w.t_start
     return RunSummary(
         trajectory=trajectory, ascending_max=asc_max, steady_after_ascent=asc_steady,
         descending_max=desc_max, steady_after_descent=desc_steady,
-        error_min=e.min * _DEG, error_max=e.max * _DEG, rms=e.rms * _DEG,
-        overall_max_abs=e.max_abs * _DEG, u_rms=report.effort.rms,
-        saturated_fraction=report.effort.saturated_fraction,
-        tv_rate=report.chatter.total_variation_rate,
-        hf_fraction=report.chatter.hf_power_fraction, report=report)
+        error_min=w.min * _DEG, error_max=w.max * _DEG, rms=w.rms * _DEG,
+        overall_max_abs=w.max_abs * _DEG, u_rms=w.u_rms,
+        saturated_fraction=w.saturation_time / duration if duration > 0 else math.nan,
+        tv_rate=w.tv_rate, hf_fraction=w.hf_fraction, segments=seg)
 
 
 def summary_table(summary: RunSummary) -> str:

@@ -1,0 +1,376 @@
+"""``analyze``: metrics, figures and a report of one recorded run (a contract bag).
+
+Takes a rosbag2 MCAP directory or a bare ``.mcap`` file (from ``simulate``, the ROS suite's
+recorder or the real rig through HIL) and writes into ``--out``:
+
+* ``metrics.json``: per phase for PTP (initial hold, ascending, hold, descending, hold) or over
+  the whole run after the blend-in for sines: max |e|, RMS, steady-state error, signed range,
+  control RMS, saturation time, chattering (TV(u)/s, power above 20 Hz); observer accuracy
+  against ground truth where the bag has it; loop timing where the bag has receive times;
+* PNG figures in the style of the paper's Figures 5–15 (tracking, error, sliding variable,
+  control voltage, port pressures, observer) and the balancing torque curve of the rig;
+* ``report.html``: one self-contained file with the tables and the figures.
+
+The metrics table is printed too. Degrees, volts and MPa on the human side; e = θ − θd on the
+true angle where the bag has ground truth, else on the encoder angle. A partial bag (recorder
+killed, file truncated) is analysed up to its last complete chunk, with a warning; a bag that
+cannot be analysed gives one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from barrel_ros.bag.dataset import RunData, load_run
+from barrel_ros.bag.errors import BagError
+from barrel_ros.core.analysis.metrics import (
+    ASCENDING,
+    DESCENDING,
+    HOLD_AFTER_ASCENT,
+    HOLD_AFTER_DESCENT,
+)
+from barrel_ros.core.analysis.observer_accuracy import SETTLE, ObserverAccuracy, observer_accuracy
+from barrel_ros.core.analysis.report import SINE_BLEND
+from barrel_ros.core.analysis.segments import RunSegments, SegmentMetrics, run_segments
+from barrel_ros.core.control.trajectory import PtpParams
+from barrel_ros.core.errors import BarrelError
+from barrel_ros.core.rig.balancing import balance_curve
+from barrel_ros.core.rig.params import load_rig_parameters
+from barrel_ros.viz import run as viz
+from barrel_ros.viz.rig import plot_balance_curve
+
+_DEG = 180.0 / math.pi
+TRAJECTORIES = ('ptp', 'sine', 'multisine')
+
+
+@dataclasses.dataclass(frozen=True)
+class Analysis:
+    """The analysis of one run.
+
+    Attributes:
+        run: The run.
+        trajectory: Trajectory kind used for the analysis.
+        segments: Per-phase and whole-window metrics (SI).
+        observer: Observer accuracy (``None`` without a recorded estimate).
+        samples_used: Rows with finite angle, reference and command.
+        warnings: Notes on partial data.
+    """
+
+    run: RunData
+    trajectory: str
+    segments: RunSegments
+    observer: ObserverAccuracy | None
+    samples_used: int
+    warnings: tuple[str, ...]
+
+    def paper_figures(self) -> dict[str, float]:
+        """The paper's comparison figures [deg, V, s] (NaN where not applicable)."""
+        s = self.segments
+        w = s.whole
+
+        def first(label: str, attr: str) -> float:
+            seg = s.first(label)
+            return getattr(seg, attr) * _DEG if seg is not None else math.nan
+
+        return {
+            'ascending_max_deg': first(ASCENDING, 'max_abs'),
+            'steady_after_ascent_deg': first(HOLD_AFTER_ASCENT, 'steady_mean_abs'),
+            'descending_max_deg': first(DESCENDING, 'max_abs'),
+            'steady_after_descent_deg': first(HOLD_AFTER_DESCENT, 'steady_mean_abs'),
+            'error_min_deg': w.min * _DEG, 'error_max_deg': w.max * _DEG,
+            'rms_deg': w.rms * _DEG, 'max_abs_deg': w.max_abs * _DEG, 'u_rms_V': w.u_rms,
+            'saturation_time_s': w.saturation_time, 'tv_rate_V_per_s': w.tv_rate,
+            'hf_fraction': w.hf_fraction,
+        }
+
+
+def analyze_run_data(run: RunData, *, trajectory: str | None = None,
+                     blend: float | None = None, settle: float = SETTLE) -> Analysis:
+    """Compute the metrics of a run.
+
+    Args:
+        run: The run (must have a reference).
+        trajectory: Override of the trajectory kind (default: recorded or inferred).
+        blend: Blend-in time [s]: excluded from sine analyses; PTP moves starting within it
+            are labelled ``blend_in`` (default: the recorded blend time, else the
+            trajectory's default).
+        settle: Start-up excluded from the observer accuracy [s].
+
+    Raises:
+        BagError: If the run has no reference or too few complete samples.
+        SignalError: On unusable signals.
+    """
+    run.require_tracking()
+    assert run.reference is not None  # checked above
+    kind = trajectory or run.trajectory
+    warnings: list[str] = []
+    ref = run.reference
+    theta = run.tracked_angle
+    ok = np.isfinite(theta) & np.isfinite(ref[:, 0]) & np.isfinite(ref[:, 1])
+    u = run.command
+    if u is not None and np.isfinite(u).any():
+        ok &= np.isfinite(u)
+    else:
+        u = None
+    n_ok = int(ok.sum())
+    if n_ok < 2:
+        msg = (f'{run.path}: only {n_ok} samples have an angle, a reference and a command; '
+               'nothing to analyse')
+        raise BagError(msg)
+    if n_ok < len(run):
+        warnings.append(f'analysed {n_ok} of {len(run)} samples (the others lack a stream)')
+    sat = run.saturated
+    if sat is not None and not np.isfinite(sat[ok]).all():
+        sat = None
+    params = run.config.trajectory_params if run.config is not None else {}
+    blend_end = 0.0
+    if kind == 'ptp':
+        exclude = 0.0
+        blend_end = float(blend if blend is not None
+                          else params.get('blend_time', PtpParams().blend_time))
+    elif blend is not None:
+        exclude = blend
+    else:
+        exclude = float(params.get('blend_time', SINE_BLEND))
+    t = run.time[ok]
+    if t[-1] - t[0] <= exclude:
+        msg = (f'{run.path}: the run lasts {t[-1] - t[0]:.2f} s, not longer than the '
+               f'{exclude:.2f} s blend-in excluded from a {kind} analysis (use --blend)')
+        raise BagError(msg)
+    segments = run_segments(
+        t, theta[ok], ref[ok, 0], None if u is None else u[ok], trajectory=kind,
+        velocity_ref=ref[ok, 1], exclude_before=exclude,
+        saturated=None if sat is None else sat[ok], blend_end=blend_end)
+    obs = None
+    if run.estimate is not None and np.isfinite(run.estimate[:, 0]).any():
+        tr = run.truth
+        obs = observer_accuracy(
+            run.time, run.angle, run.estimate, settle=settle,
+            true_angle=None if tr is None else tr['theta'],
+            true_velocity=None if tr is None else tr['omega'],
+            true_acceleration=None if tr is None else tr['alpha'],
+            true_disturbance=None if tr is None else tr['disturbance'])
+    return Analysis(run, kind, segments, obs, n_ok, tuple(warnings))
+
+
+def _clean(value: Any) -> Any:
+    """JSON-safe: NaN and infinities become ``None``; numpy scalars become Python numbers."""
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_clean(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def analysis_dict(a: Analysis, figures: dict[str, Path] | None = None) -> dict[str, Any]:
+    """The JSON document of an analysis (degrees, volts, seconds, milliseconds)."""
+    run = a.run
+    timing = run.timing
+    obs: dict[str, Any] | None = None
+    if a.observer is not None:
+        obs = {'t_start_s': a.observer.t_start, 'channels': a.observer.to_dict(),
+               'ground_truth': run.truth is not None}
+    doc: dict[str, Any] = _clean({
+        'bag': str(run.path),
+        'config': json.loads(run.config_text) if run.config_text and run.config else None,
+        'trajectory': a.trajectory,
+        'angle_source': run.angle_source,
+        'complete': run.info.complete, 'metadata': run.info.metadata,
+        'samples': len(run), 'samples_analysed': a.samples_used,
+        'duration_s': float(run.time[-1] - run.time[0]) + run.sample_period,
+        'sample_period_s': run.sample_period,
+        'command_source': run.command_source,
+        'exclude_before_s': a.segments.exclude_before,
+        'phases': [p.to_dict() for p in a.segments.phases],
+        'whole_run': a.segments.whole.to_dict(),
+        'paper': a.paper_figures(),
+        'observer': obs,
+        'timing': {
+            'samples': timing.samples, 'first_index': timing.first_index,
+            'last_index': timing.last_index, 'missed_encoder': timing.missed_encoder,
+            'missing_command': timing.missing_command, 'missed': timing.missed,
+            'period_ms': {'p50': timing.period_p50, 'p99': timing.period_p99,
+                          'max': timing.period_max},
+            'latency_ms': timing.latency_percentiles() or None,
+            'latency_source': timing.latency_source or None, 'note': timing.note or None},
+        'warnings': [*run.warnings, *a.warnings],
+        'figures': {k: str(v) for k, v in (figures or {}).items()},
+    })
+    return doc
+
+
+def _fmt(x: float, digits: int = 3) -> str:
+    return '—' if not math.isfinite(x) else f'{x:.{digits}f}'
+
+
+_HEADER = ('phase', 't [s]', 'max|e| [°]', 'RMS [°]', 'steady [°]', 'e range [°]', 'u RMS [V]',
+           'sat [s]', 'TV(u) [V/s]', 'P>20Hz [%]')
+
+
+def _row(p: SegmentMetrics) -> list[str]:
+    return [p.label, f'{p.t_start:.2f}–{p.t_end:.2f}', _fmt(p.max_abs * _DEG),
+            _fmt(p.rms * _DEG), _fmt(p.steady_mean_abs * _DEG),
+            f'{_fmt(p.min * _DEG)} … {_fmt(p.max * _DEG)}', _fmt(p.u_rms, 2),
+            _fmt(p.saturation_time, 3), _fmt(p.tv_rate, 1), _fmt(100.0 * p.hf_fraction, 2)]
+
+
+def metric_rows(a: Analysis) -> list[list[str]]:
+    """Rows of the phase table (phases, then the whole window)."""
+    return [_row(p) for p in a.segments.phases] + [_row(a.segments.whole)]
+
+
+def _observer_rows(obs: ObserverAccuracy) -> list[list[str]]:
+    scale = {'rad': (_DEG, '°'), 'rad/s': (_DEG, '°/s'), 'rad/s^2': (1.0, 'rad/s²')}
+    rows = []
+    for c in obs.channels:
+        k, unit = scale.get(c.unit, (1.0, c.unit))
+        rows.append([c.name, f'{c.rms * k:.4g}', f'{c.max_abs * k:.4g}', f'{c.mean * k:.4g}',
+                     unit])
+    return rows
+
+
+def _timing_lines(run: RunData) -> list[str]:
+    t = run.timing
+    lines = [f'samples {t.samples} (k = {t.first_index} … {t.last_index}), missed {t.missed} '
+             f'({t.missed_encoder} encoder gaps, {t.missing_command} without command); '
+             f'period p50 {_fmt(t.period_p50)} ms, p99 {_fmt(t.period_p99)} ms, max '
+             f'{_fmt(t.period_max)} ms']
+    lat = t.latency_percentiles()
+    if lat:
+        lines.append(f'latency ({t.latency_source}): p50 {lat["p50"]:.3f} ms, p90 '
+                     f'{lat["p90"]:.3f} ms, p99 {lat["p99"]:.3f} ms, max {lat["max"]:.3f} ms')
+    elif t.note:
+        lines.append(t.note)
+    return lines
+
+
+def text_table(header: tuple[str, ...] | list[str], rows: list[list[str]]) -> str:
+    """A plain-text table with aligned columns."""
+    widths = [max(len(str(r[i])) for r in [list(header), *rows]) for i in range(len(header))]
+    fmt = '  '.join(f'{{:<{w}}}' if i == 0 else f'{{:>{w}}}' for i, w in enumerate(widths))
+    return '\n'.join(fmt.format(*r) for r in [list(header), *rows])
+
+
+def terminal_report(a: Analysis) -> str:
+    """The metrics as printed on the terminal."""
+    run = a.run
+    lines = [run.title(),
+             f'{a.trajectory}: {len(run)} samples, '
+             f'{run.time[-1] - run.time[0] + run.sample_period:.2f} s; e = θ − θd on the '
+             f'{run.angle_source} angle'
+             + (f'; after a {a.segments.exclude_before:g} s blend-in'
+                if a.segments.exclude_before else ''),
+             text_table(_HEADER, metric_rows(a))]
+    if a.observer is not None:
+        truth = 'vs ground truth' if run.truth is not None else '(no ground truth)'
+        lines += [f'observer {truth}, after {a.observer.t_start:.2f} s:',
+                  text_table(('channel', 'RMS', 'max|err|', 'bias', 'unit'),
+                             _observer_rows(a.observer))]
+    lines += ['loop timing: ' + '; '.join(_timing_lines(run))]
+    return '\n'.join(lines)
+
+
+def balance_figure(run: RunData | None, rig_params: Path | None, out: Path,
+                   notes: list[str]) -> Path:
+    """The balancing torque curve of the run's rig (or ``rig_params``) as ``balance.png``.
+
+    Raises:
+        BarrelError: If an explicitly given rig parameter file is invalid.
+    """
+    path: str | None = str(rig_params) if rig_params else None
+    if path is None and run is not None and run.config is not None and run.config.rig_params:
+        if Path(run.config.rig_params).is_file():
+            path = run.config.rig_params
+        else:
+            notes.append(f'the recorded rig parameter file {run.config.rig_params} is not here: '
+                         'balancing curve of the built-in defaults')
+    params = load_rig_parameters(path)
+    curve = balance_curve(params)
+    title = (f'Balancing torque ({path or "default rig parameters"}): max |residual| '
+             f'{curve.max_abs_residual:.0f} N·m')
+    return plot_balance_curve(curve, out / 'balance.png', title=title)
+
+
+def html_sections(a: Analysis) -> list[tuple[str, str]]:
+    """The report's tables as HTML sections."""
+    run = a.run
+    sections = [('Metrics', viz.html_table(_HEADER, metric_rows(a)))]
+    if a.observer is not None:
+        sections.append(('Observer accuracy' + (' vs ground truth' if run.truth else ''),
+                         viz.html_table(('channel', 'RMS', 'max|err|', 'bias', 'unit'),
+                                        _observer_rows(a.observer))))
+    sections.append(('Loop timing', '<p>' + '<br>'.join(_timing_lines(run)) + '</p>'))
+    if run.config_text:
+        sections.append(('Run configuration', f'<pre>{run.config_text}</pre>'))
+    return sections
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    """Command-line arguments."""
+    parser = argparse.ArgumentParser(prog='analyze', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('bag', type=Path, help='rosbag2 MCAP directory or .mcap file')
+    parser.add_argument('--out', type=Path,
+                        help='output directory (default: out/analysis/<bag name>)')
+    parser.add_argument('--json', type=Path, help='metrics JSON file (default: OUT/metrics.json)')
+    parser.add_argument('--no-figures', action='store_true',
+                        help='metrics only: no PNG figures, no HTML report')
+    parser.add_argument('--rig-params', type=Path,
+                        help='rig parameter YAML for the balancing curve (default: the run\'s)')
+    parser.add_argument('--trajectory', choices=TRAJECTORIES,
+                        help='trajectory kind if the bag has no run configuration')
+    parser.add_argument('--blend', type=float,
+                        help='blend-in [s]: excluded from sines, labelled blend_in for PTP '
+                        '(default: recorded, else 4 s sines / 1.5 s PTP)')
+    parser.add_argument('--settle', type=float, default=SETTLE,
+                        help=f'start-up excluded from observer accuracy [s] (default {SETTLE})')
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point."""
+    args = parse_args(argv)
+    try:
+        run = load_run(args.bag)
+        a = analyze_run_data(run, trajectory=args.trajectory, blend=args.blend,
+                             settle=args.settle)
+        out = args.out or Path('out') / 'analysis' / run.name
+        notes = [*run.warnings, *a.warnings]
+        figures: dict[str, Path] = {}
+        if not args.no_figures:
+            figures = viz.run_figures(run, out)
+            figures['balance'] = balance_figure(run, args.rig_params, out, notes)
+        doc = analysis_dict(a, figures)
+        json_path = args.json or out / 'metrics.json'
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps(doc, indent=2, allow_nan=False) + '\n')
+        report = None
+        if not args.no_figures:
+            report = viz.html_report(out / 'report.html', title=run.title(),
+                                     sections=html_sections(a), figures=figures, notes=notes)
+    except (BarrelError, OSError) as err:
+        print(f'analyze: {err}', file=sys.stderr)
+        return 2
+    for note in notes:
+        print(f'analyze: warning: {note}', file=sys.stderr)
+    print(terminal_report(a))
+    print(f'metrics: {json_path}')
+    if report is not None:
+        print(f'report: {report} ({len(figures)} figures in {out})')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

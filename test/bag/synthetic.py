@@ -1,0 +1,145 @@
+"""Synthetic contract bags with known answers (written with BagWriter + encode)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from barrel_ros.bag import encode
+from barrel_ros.bag.writer import BagWriter
+from barrel_ros.core import contract
+from barrel_ros.core.loop import RunConfig
+
+TS = 0.002
+TS_NS = 2_000_000
+ATM = 101325.0
+FloatArray = npt.NDArray[np.float64]
+
+#: PTP phases of the synthetic run: (label, start [s], stop [s], ẋd [rad/s], error amplitude
+#: [rad]); the error is a ±amplitude square wave (alternating per sample), so max |e| = RMS = A.
+PTP_PHASES = (
+    ('initial_hold', 0.0, 2.0, 0.0, 0.001),
+    ('ascending', 2.0, 3.0, 0.1, 0.003),
+    ('hold_after_ascent', 3.0, 4.0, 0.0, 0.002),
+    ('descending', 4.0, 5.0, -0.1, 0.005),
+    ('hold_after_descent', 5.0, 6.0, 0.0, 0.0015),
+)
+#: Samples at the start of the descent commanded at +10 V (saturated).
+SATURATED_SAMPLES = 50
+#: The constant command elsewhere [V].
+U_NOMINAL = 2.0
+
+
+@dataclasses.dataclass
+class Run:
+    """Arrays of a synthetic run, one row per sample."""
+
+    index: npt.NDArray[np.int64]
+    xd: FloatArray
+    xd_dot: FloatArray
+    theta: FloatArray
+    u: FloatArray
+    pa: FloatArray
+    pb: FloatArray
+
+    @property
+    def n(self) -> int:
+        return int(self.index.size)
+
+
+def ptp_run(*, scale: float = 1.0) -> Run:
+    """The known PTP run; ``scale`` multiplies every error amplitude."""
+    n = round(PTP_PHASES[-1][2] / TS)
+    t = np.arange(n) * TS
+    vd = np.zeros(n)
+    amp = np.zeros(n)
+    for _, a, b, v, e in PTP_PHASES:
+        sel = (t >= a - 1e-9) & (t < b - 1e-9)
+        vd[sel] = v
+        amp[sel] = e * scale
+    xd = np.radians(20.0) + np.concatenate(([0.0], np.cumsum(vd[:-1] * TS)))
+    sign = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
+    theta = xd + amp * sign
+    u = np.full(n, U_NOMINAL)
+    k_desc = round(4.0 / TS)
+    u[k_desc:k_desc + SATURATED_SAMPLES] = 10.0
+    pa = 1.0e6 + 1e5 * np.sin(t)
+    pb = 6.0e6 + 1e5 * np.cos(t)
+    return Run(np.arange(n, dtype=np.int64), xd, vd, theta, u, pa, pb)
+
+
+def sine_run(*, duration: float = 8.0, blend: float = 4.0) -> Run:
+    """A sine run whose error is 0.1 rad before ``blend`` and ±0.002 rad after it."""
+    n = round(duration / TS)
+    t = np.arange(n) * TS
+    xd = np.radians(36.0) + np.radians(6.0) * np.sin(0.5 * np.pi * t)
+    vd = np.radians(6.0) * 0.5 * np.pi * np.cos(0.5 * np.pi * t)
+    sign = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
+    err = np.where(t < blend, 0.1, 0.002 * sign)
+    u = 1.0 + 0.5 * np.sin(2 * np.pi * t)
+    return Run(np.arange(n, dtype=np.int64), xd, vd, xd + err, u, np.full(n, 1e6),
+               np.full(n, 6e6))
+
+
+def write_bag(path: Path, run: Run, *, config: RunConfig | None = None,
+              topics: tuple[contract.Topic, ...] = contract.RECORDED,
+              encoder_log_delay_ns: int = 0, state_log_delay_ns: FloatArray | None = None,
+              skip: tuple[int, ...] = (), no_command: tuple[int, ...] = (),
+              estimate_offset: tuple[float, float, float, float] | None = (0.0, 0.01, 0.0, 0.0),
+              ) -> Path:
+    """Write ``run`` as a contract bag.
+
+    Args:
+        path: New bag directory.
+        run: The arrays.
+        config: Run configuration to record (``None``: none).
+        topics: Topics to register and write (others are left out).
+        encoder_log_delay_ns: Log time of the encoder = stamp + this.
+        state_log_delay_ns: Per-sample log delay of the controller state (and valve command).
+        skip: Sample indices with no messages at all (encoder gaps).
+        no_command: Sample indices without controller state and valve command.
+        estimate_offset: Estimate = truth + this (ξ̂1, ξ̂2, ξ̂3, d̂), or ``None`` for none.
+    """
+    names = {t.name for t in topics}
+    with BagWriter(path, topics) as w:
+        if config is not None and contract.RUN_CONFIG.name in names:
+            w.write(contract.RUN_CONFIG.name, 0, encode.string(config.to_json()))
+        for i in range(run.n):
+            k = int(run.index[i])
+            if k in skip:
+                continue
+            stamp = k * TS_NS
+            msgs: list[tuple[str, int, object]] = [
+                (contract.ENCODER.name, stamp + encoder_log_delay_ns,
+                 encode.named_vector(stamp, k, contract.ENCODER, (float(run.theta[i]),))),
+                (contract.PRESSURE_A.name, stamp,
+                 encode.fluid_pressure(stamp, k, float(run.pa[i]) + ATM, 1.0)),
+                (contract.PRESSURE_B.name, stamp,
+                 encode.fluid_pressure(stamp, k, float(run.pb[i]) + ATM, 1.0)),
+                (contract.GROUND_TRUTH.name, stamp,
+                 encode.named_vector(stamp, k, contract.GROUND_TRUTH, (
+                     float(run.theta[i]), 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                     float(run.u[i]), 0.5))),
+                (contract.REFERENCE.name, stamp,
+                 encode.named_vector(stamp, k, contract.REFERENCE, (
+                     float(run.xd[i]), float(run.xd_dot[i]), 0.0, 0.0))),
+            ]
+            if estimate_offset is not None:
+                o = estimate_offset
+                msgs.append((contract.ESTIMATE.name, stamp, encode.named_vector(
+                    stamp, k, contract.ESTIMATE, (float(run.theta[i]) + o[0], 0.1 + o[1],
+                                                  o[2], 0.5 + o[3]))))
+            if k not in no_command:
+                delay = 0 if state_log_delay_ns is None else int(state_log_delay_ns[i])
+                sat = 1.0 if abs(run.u[i]) >= 10.0 else 0.0
+                msgs.append((contract.CONTROLLER_STATE.name, stamp + delay, encode.named_vector(
+                    stamp, k, contract.CONTROLLER_STATE, (float(run.u[i]), 0.01, 0.0, sat))))
+                msgs.append((contract.VALVE_COMMAND.name, stamp + delay,
+                             encode.float64(float(run.u[i]))))
+            for name, log, data in msgs:
+                if name in names:
+                    w.write(name, log, data)  # type: ignore[arg-type]
+    return path
