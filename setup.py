@@ -20,6 +20,13 @@ EXECUTABLES = {
     'analyze': 'barrel_ros.cli.analyze:main',
     'compare': 'barrel_ros.cli.compare:main',
     'replay_offline': 'barrel_ros.cli.replay_offline:main',
+    'replay': 'barrel_ros.nodes.replay_node:main',
+    'plant': 'barrel_ros.nodes.plant_node:main',
+    'observer': 'barrel_ros.nodes.observer_node:main',
+    'controller': 'barrel_ros.nodes.controller_node:main',
+    'trajectory': 'barrel_ros.nodes.trajectory_node:main',
+    'recorder': 'barrel_ros.nodes.recorder_node:main',
+    'wait_for_rig': 'barrel_ros.nodes.wait_for_rig:main',
 }
 
 setup(

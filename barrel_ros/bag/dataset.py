@@ -452,7 +452,7 @@ def _timing(enc: TopicSeries, keep: IntArray, index: IntArray, stamp: IntArray,
         latency = (state.log_ns[ok] - enc_log[pos[ok]]) / 1e6
         source = (f'receive time of {contract.CONTROLLER_STATE.name} k − receive time of '
                   f'{contract.ENCODER.name} k')
-    elif cmd is not None and (stamp >= 0).all():
+    elif cmd is not None and (stamp >= 0).all() and received:
         m = min(n, len(cmd))
         lat = (cmd.log_ns[:m] - stamp[:m]) / 1e6
         if np.any(lat != 0.0):

@@ -57,7 +57,11 @@ class QosSpec:
 
 
 #: Per-sample streams: every sample must arrive (lockstep needs it), only the latest few matter.
+#: In lockstep the nodes deepen their publishers' history to :data:`LOCKSTEP_DEPTH` so that a
+#: recorder that falls behind under load still receives every sample.
 SAMPLE_QOS = QosSpec(Reliability.RELIABLE, Durability.VOLATILE, 10)
+#: Publisher history depth of per-sample streams in lockstep mode [messages].
+LOCKSTEP_DEPTH = 5000
 #: Run configuration: latched, so a late-joining recorder still gets it.
 LATCHED_QOS = QosSpec(Reliability.RELIABLE, Durability.TRANSIENT_LOCAL, 1)
 #: /diagnostics, as diagnostic_updater publishes it.
@@ -135,7 +139,7 @@ GROUND_TRUTH = Topic(
             ('supply', 'Pa'), ('spool', '1'), ('u_applied', 'V'), ('disturbance', 'rad/s^2')),
     emulator_only=True)
 RUN_CONFIG = Topic(
-    '/barrel/run_config', 'std_msgs/msg/String', LATCHED_QOS, 'launch',
+    '/barrel/run_config', 'std_msgs/msg/String', LATCHED_QOS, 'trajectory',
     'The run configuration (controller, preset, trajectory, seed, versions) as JSON',
     per_sample=False)
 DIAGNOSTICS = Topic(

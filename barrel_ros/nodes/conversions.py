@@ -1,0 +1,117 @@
+"""Messages ⇄ core values, at the edge of every node (and nowhere else).
+
+The contract (:mod:`barrel_ros.core.contract`): per-sample messages carry ``header.stamp`` = the
+sample's time and ``header.frame_id`` = the sample index ``k`` as decimal text; named vectors are
+``JointState`` with ``name``/``position``; pressures are ``FluidPressure`` in **absolute** Pa
+while the core works in gauge Pa (:func:`gauge`, :func:`absolute`, with the rig's atmospheric
+pressure). The plant's 16-bit pressure acquisition makes gauge → absolute → gauge exact, so
+nodes see the very numbers the offline loop does.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Sequence
+
+from builtin_interfaces.msg import Time
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import FluidPressure, JointState
+from std_msgs.msg import Header
+
+from barrel_ros.core import contract
+
+_NS = contract.NS
+
+
+def qos_profile(spec: contract.QosSpec, *, depth: int | None = None) -> QoSProfile:
+    """The rclpy QoS profile of a contract QoS (``depth`` overrides the history depth)."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=spec.depth if depth is None else depth,
+        reliability=(ReliabilityPolicy.RELIABLE if spec.reliability is contract.Reliability.RELIABLE
+                     else ReliabilityPolicy.BEST_EFFORT),
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL
+                    if spec.durability is contract.Durability.TRANSIENT_LOCAL
+                    else DurabilityPolicy.VOLATILE))
+
+
+def to_time(stamp_ns: int) -> Time:
+    """``builtin_interfaces/Time`` of an integer nanosecond stamp."""
+    return Time(sec=stamp_ns // _NS, nanosec=stamp_ns % _NS)
+
+
+def stamp_of(header: Header) -> int:
+    """Integer nanoseconds of a header stamp."""
+    return int(header.stamp.sec) * _NS + int(header.stamp.nanosec)
+
+
+def index_of(header: Header) -> int:
+    """Sample index from ``header.frame_id`` (−1 if it is not a decimal number)."""
+    text = header.frame_id
+    return int(text) if text.isdigit() else -1
+
+
+def copy_alignment(target: Header, source: Header) -> None:
+    """Give ``target`` the stamp and sample index of ``source`` (the alignment rule)."""
+    target.stamp = source.stamp
+    target.frame_id = source.frame_id
+
+
+def set_header(header: Header, stamp_ns: int, index: int) -> None:
+    """Stamp ``header`` with sample ``index`` at ``stamp_ns``."""
+    header.stamp = to_time(stamp_ns)
+    header.frame_id = str(index)
+
+
+def named_vector(topic: contract.Topic) -> JointState:
+    """An empty named-vector message of ``topic`` (names filled, one slot per field)."""
+    msg = JointState()
+    msg.name = topic.field_names
+    return msg
+
+
+def fill_vector(msg: JointState, values: Sequence[float]) -> JointState:
+    """Set the ``position`` entries of a named vector (in the topic's field order)."""
+    msg.position = [float(v) for v in values]
+    return msg
+
+
+def vector_values(msg: JointState, count: int) -> tuple[float, ...] | None:
+    """The first ``count`` positions, or ``None`` if the message has fewer."""
+    pos = msg.position
+    if len(pos) < count:
+        return None
+    return tuple(float(pos[i]) for i in range(count))
+
+
+def pressure_message(variance: float) -> FluidPressure:
+    """A ``FluidPressure`` with the sensor's noise variance [Pa²]."""
+    msg = FluidPressure()
+    msg.variance = float(variance)
+    return msg
+
+
+def absolute(gauge_pa: float, atmospheric: float) -> float:
+    """Absolute pressure [Pa] of a gauge pressure."""
+    return gauge_pa + atmospheric
+
+
+def gauge(absolute_pa: float, atmospheric: float) -> float:
+    """Gauge pressure [Pa] of an absolute pressure (what the core's observer/controller take)."""
+    return absolute_pa - atmospheric
+
+
+_STAMP = struct.Struct('<iI')
+_STAMP_BE = struct.Struct('>iI')
+
+
+def raw_stamp_ns(data: bytes) -> int | None:
+    """Header stamp [ns] of CDR bytes of a message whose first field is a ``std_msgs/Header``.
+
+    The recorder uses it as the bag timestamp of per-sample messages, so that bags from lockstep
+    runs are identical whatever the receive timing (``None`` if the bytes are too short).
+    """
+    if len(data) < 12:
+        return None
+    codec = _STAMP if data[1] & 1 else _STAMP_BE
+    sec, nsec = codec.unpack_from(data, 4)
+    return int(sec) * _NS + int(nsec)

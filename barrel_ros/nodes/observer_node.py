@@ -1,0 +1,151 @@
+"""``observer``: the extended state observer, one estimate per sensor sample.
+
+Event-driven: when the encoder and both pressures of sample k (matched by ``frame_id``) have
+arrived, it updates the preset's :class:`~barrel_ros.core.control.observer.ExtendedStateObserver`
+(gauge pressures, as the core takes them) and publishes ``/barrel/estimate`` with the stamp and
+``frame_id`` of sample k.
+
+Safety (:class:`~barrel_ros.core.control.safety.StreamGuard`, the same rule as the controller's): a
+sample with a non-finite value gets no estimate and breaks the stream; after a break (also a
+jump of more than ``safety.stale_periods`` in the index, or as long a silence) the observer is
+re-initialised from the next valid sample, as at start-up.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+import warnings
+from collections.abc import Callable
+
+from sensor_msgs.msg import FluidPressure, JointState
+
+from barrel_ros.core import contract
+from barrel_ros.core.control.presets import load_preset
+from barrel_ros.core.control.safety import GuardParams, StreamGuard, Verdict
+from barrel_ros.core.loop import nominal_plant
+from barrel_ros.nodes import conversions as cv
+from barrel_ros.nodes import runtime
+from barrel_ros.nodes.runtime import ERROR, OK, WARN
+
+USAGE = """usage: observer [--ros-args --params-file FILE -p name:=value ...]
+
+Extended state observer node. Subscribes to /barrel/encoder, /barrel/pressure_a,
+/barrel/pressure_b; publishes /barrel/estimate (per sample, same stamp and frame_id) and
+/diagnostics. Parameters: preset, rig_params, mode, safety.stale_periods."""
+
+#: Samples kept while waiting for the rest of a sample's messages.
+BUFFER = 64
+
+
+class ObserverNode(runtime.SuiteNode):
+    """The observer node (see the module docstring)."""
+
+    def __init__(self) -> None:
+        super().__init__('observer')
+        c = runtime.declare_common(self)
+        self.common = c
+        guard = GuardParams(**runtime.declare_section(self, GuardParams, 'safety'))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter('always')
+            preset = load_preset(c.preset, plant=nominal_plant(c.rig))
+        for w in caught:
+            self.get_logger().warning(str(w.message))
+        self.observer = preset.make_observer()
+        self.lockstep = c.mode == 'lockstep'
+        self.guard = StreamGuard(guard.stale_periods, c.sample_period)
+        self.atm = c.atmospheric
+        self._slots: dict[int, list[object]] = {}
+        self._done = -1
+        self.estimates = 0
+        self.restarts = 0
+        self._est = cv.named_vector(contract.ESTIMATE)
+        self.pub = self.create_publisher(
+            JointState, contract.ESTIMATE.name,
+            runtime.publisher_qos(contract.ESTIMATE, c.mode == 'lockstep'))
+        subs = [(topic, self.create_subscription(
+            mtype, topic.name, self._slot_callback(slot), runtime.sample_qos(topic)))
+            for slot, (topic, mtype) in enumerate(((contract.ENCODER, JointState),
+                                                   (contract.PRESSURE_A, FluidPressure),
+                                                   (contract.PRESSURE_B, FluidPressure)))]
+        self.diag = runtime.Diagnostics(self, 'barrel_ros/observer')
+        self.setup_links(self.diag, [(contract.ESTIMATE, self.pub)], subs)
+        self.diag.refresh = self._refresh
+        self.diag.set(OK, f'preset {preset.name}: waiting for samples', publish_now=True)
+
+    def _refresh(self) -> None:
+        now = self._now(None)
+        if not self.lockstep and self.guard.is_stale(now) and self.diag.level < ERROR:
+            self.diag.level, self.diag.message = ERROR, 'sensor stream is stale'
+        self.diag.values = {'estimates': str(self.estimates), 'restarts': str(self.restarts),
+                            'invalid_samples': str(self.guard.invalid_samples),
+                            'last_sample': str(self._done)}
+
+    def _now(self, msg: JointState | FluidPressure | None) -> float:
+        # Lockstep: the sample's own time (deterministic); real time: the steady clock.
+        if self.lockstep and msg is not None:
+            return cv.stamp_of(msg.header) * 1e-9
+        return time.monotonic()
+
+    def _slot_callback(self, slot: int) -> Callable[[JointState | FluidPressure], None]:
+        def callback(msg: JointState | FluidPressure) -> None:
+            self._take(msg, slot)
+        return callback
+
+    def _take(self, msg: JointState | FluidPressure, slot: int) -> None:
+        k = cv.index_of(msg.header)
+        if k <= self._done:
+            return
+        entry = self._slots.get(k)
+        if entry is None:
+            if len(self._slots) >= BUFFER:
+                del self._slots[min(self._slots)]
+            entry = self._slots[k] = [None, None, None]
+        entry[slot] = msg
+        self.running = True
+        if entry[0] is None or entry[1] is None or entry[2] is None:
+            return
+        del self._slots[k]
+        for old in [i for i in self._slots if i < k]:
+            del self._slots[old]
+        self._done = k
+        enc, pa, pb = entry
+        assert isinstance(enc, JointState)
+        assert isinstance(pa, FluidPressure)
+        assert isinstance(pb, FluidPressure)
+        self._process(k, enc, pa, pb)
+
+    def _process(self, k: int, enc: JointState, pa: FluidPressure, pb: FluidPressure) -> None:
+        y = float(enc.position[0]) if len(enc.position) else float('nan')
+        p1 = cv.gauge(float(pa.fluid_pressure), self.atm)
+        p2 = cv.gauge(float(pb.fluid_pressure), self.atm)
+        verdict = self.guard.sample(k, self._now(enc), y, p1, p2)
+        if verdict == Verdict.INVALID:
+            self.observer.reset()
+            self.diag.set(ERROR, f'sample {k} has a non-finite value (y={y}, p1={p1}, p2={p2}): '
+                                 'no estimate; re-initialising on the next valid sample')
+            return
+        if verdict == Verdict.RESTART:
+            if self.estimates:
+                self.restarts += 1
+                self.diag.set(WARN, f'stream restarted at sample {k}: observer re-initialised')
+            self.observer.reset()
+        elif self.diag.level != OK:
+            self.diag.set(OK, 'running')
+        est = self.observer.update(y, p1, p2)
+        cv.copy_alignment(self._est.header, enc.header)
+        cv.fill_vector(self._est, (est.position, est.velocity, est.acceleration,
+                                   est.disturbance))
+        self.pub.publish(self._est)
+        self.estimates += 1
+        if self.estimates == 1:
+            self.diag.set(OK, 'running')
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``observer`` executable."""
+    return runtime.run(ObserverNode, usage=USAGE, argv=argv)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,405 @@
+"""``plant``: the rig emulator behind the topic contract, a drop-in stand-in for the real rig.
+
+Publishes, per 2 ms sample k, the encoder (``sensor_msgs/JointState``, rad), the two port
+pressures (``sensor_msgs/FluidPressure``, absolute Pa) and the emulator-only ground truth, all
+stamped with the sample time and ``frame_id = k``; takes the valve voltage
+(``std_msgs/Float64``) and holds it (zero-order hold, the rig's I/O delay is inside
+:class:`~barrel_ros.core.rig.plant.RigEmulator`); reports on ``/diagnostics`` at about 1 Hz.
+
+Safety, as the valve amplifier would behave: NaN/inf commands are rejected (the last valid one
+stays held) and out-of-range commands are clamped to ±``command_limit``; both are counted in
+the diagnostics and never integrated. Once commanded, with no valid command for
+``watchdog_timeout`` the plant holds 0 V until commands return (before the first command it
+holds the rig's hold voltage, as the emulator starts at rest).
+
+Time modes:
+
+* ``realtime``: a 2 ms steady-clock timer steps the emulator with the command held at the tick.
+* ``lockstep``: the plant publishes ``/clock`` (sample time k·Ts), publishes sample k and steps
+  to k+1 only when the command for k has arrived; no command within ``lockstep_timeout`` stops
+  the run with an error (exit 1). The run is then a pure function of the seed and parameters.
+
+Start-up: with ``initial_angle_from_run_config`` the plant waits for the latched
+``/barrel/run_config`` (published by the trajectory node) and starts the barrel at rest where
+that trajectory starts, for the run's number of samples, exactly as the offline loop does. It
+starts publishing only when every node of ``suite_nodes`` reports on /diagnostics that its
+links are matched (:class:`~barrel_ros.nodes.runtime.SuiteNode`) and its own are, then waits
+``start_settle`` more seconds, so sample 0 reaches every node.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, String
+
+from barrel_ros.core import contract
+from barrel_ros.core.config import spec
+from barrel_ros.core.control.trajectory import make_trajectory
+from barrel_ros.core.loop import RunConfig
+from barrel_ros.core.rig.plant import Measurement, RigEmulator
+from barrel_ros.nodes import conversions as cv
+from barrel_ros.nodes import runtime
+from barrel_ros.nodes.runtime import ERROR, OK, WARN
+
+_DEG = math.pi / 180.0
+
+USAGE = """usage: plant [--ros-args --params-file FILE -p name:=value ...]
+
+The barrel rig emulator node. Publishes /barrel/encoder, /barrel/pressure_a, /barrel/pressure_b,
+/barrel/ground_truth (emulator only), /diagnostics and, in lockstep mode, /clock; subscribes to
+/barrel/valve_command and /barrel/run_config. Parameters (ros2 param describe plant <name>):
+mode, seed, rig_params, duration, initial_angle_from_run_config, initial_angle,
+watchdog_timeout, command_limit, lockstep_timeout, start_timeout, start_settle, clock_every,
+suite_nodes, latency_log. See config/suite.yaml."""
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantSettings:
+    """Numeric parameters of the plant node.
+
+    Attributes:
+        initial_angle: Barrel angle at rest at sample 0 when not taken from the run config [rad].
+        watchdog_timeout: No valid command for this long → hold 0 V [s].
+        command_limit: Commands beyond ±this are clamped (and counted) [V].
+        lockstep_timeout: Lockstep: no command for a sample within this → stop with an error [s].
+        start_timeout: Longest wait for the run config and the other nodes [s].
+        start_settle: Extra wait once everything is matched, for the other nodes' links [s].
+        clock_every: Lockstep: publish /clock every this many samples.
+        diagnostics_period: /diagnostics period [s] (node clock).
+    """
+
+    initial_angle: float = spec(36.0 * _DEG, 'rad', (0.0, 1.3089969389957472), 'paper',
+                                'Initial barrel angle at rest (without a run config)')
+    watchdog_timeout: float = spec(0.05, 's', (0.001, 60.0), 'designed',
+                                   'No valid valve command for this long: hold 0 V')
+    command_limit: float = spec(10.0, 'V', (0.01, 100.0), 'paper',
+                                'Valve commands beyond ±this are clamped and counted')
+    lockstep_timeout: float = spec(10.0, 's', (0.01, 3600.0), 'designed',
+                                   'Lockstep: longest wait for the command of a sample')
+    start_timeout: float = spec(60.0, 's', (0.0, 3600.0), 'designed',
+                                'Longest wait for the run config and the other nodes')
+    start_settle: float = spec(0.2, 's', (0.0, 60.0), 'designed',
+                               'Wait after every subscriber is matched before sample 0')
+    clock_every: int = spec(10, 'samples', (1, 1000), 'designed',
+                            'Lockstep: publish /clock every this many samples', integer=True)
+    diagnostics_period: float = spec(1.0, 's', (0.05, 60.0), 'designed',
+                                     '/diagnostics period')
+
+
+class PlantNode(runtime.SuiteNode):
+    """The emulator node (see the module docstring)."""
+
+    def __init__(self) -> None:
+        super().__init__('plant')
+        self.common = runtime.declare_common(self)
+        s = PlantSettings(**runtime.declare_section(self, PlantSettings))
+        self.settings = s
+        self.from_run_config = runtime.declare_bool(
+            self, 'initial_angle_from_run_config', True,
+            'Wait for /barrel/run_config and start where its trajectory starts, for its '
+            'duration (false: initial_angle and duration parameters)')
+        self.latency_log = runtime.declare_string(
+            self, 'latency_log', '',
+            "Benchmark: write per-sample loop latency and tick times to this JSON file ('' = off)")
+        c = self.common
+        self.lockstep = c.mode == 'lockstep'
+        self.rig = RigEmulator(c.rig, seed=c.seed)
+        self.ts = c.sample_period
+        self._ts_ns = round(self.ts * contract.NS)
+        sd = c.rig.sensors.pressure_noise * c.rig.sensors.pressure_range
+        self._atm = c.atmospheric
+
+        self._enc = cv.named_vector(contract.ENCODER)
+        self._pa = cv.pressure_message(sd * sd)
+        self._pb = cv.pressure_message(sd * sd)
+        self._truth = cv.named_vector(contract.GROUND_TRUTH)
+        self._clock_msg = ClockMsg()
+        self.pub_enc = self.create_publisher(
+            JointState, contract.ENCODER.name,
+            runtime.publisher_qos(contract.ENCODER, self.lockstep))
+        self.pub_pa = self.create_publisher(
+            type(self._pa), contract.PRESSURE_A.name,
+            runtime.publisher_qos(contract.PRESSURE_A, self.lockstep))
+        self.pub_pb = self.create_publisher(
+            type(self._pb), contract.PRESSURE_B.name,
+            runtime.publisher_qos(contract.PRESSURE_B, self.lockstep))
+        self.pub_truth = self.create_publisher(
+            JointState, contract.GROUND_TRUTH.name,
+            runtime.publisher_qos(contract.GROUND_TRUTH, self.lockstep))
+        self.pub_clock = self.create_publisher(ClockMsg, contract.CLOCK.name,
+                                               runtime.sample_qos(contract.CLOCK)) \
+            if self.lockstep else None
+        self.sub_cmd = self.create_subscription(Float64, contract.VALVE_COMMAND.name,
+                                                self._on_command,
+                                                runtime.sample_qos(contract.VALVE_COMMAND))
+        sub_cfg = self.create_subscription(String, contract.RUN_CONFIG.name,
+                                           self._on_run_config,
+                                           runtime.sample_qos(contract.RUN_CONFIG))
+        self.diag = runtime.Diagnostics(self, 'barrel_ros/plant', s.diagnostics_period)
+        self.setup_links(self.diag, [(contract.ENCODER, self.pub_enc),
+                                     (contract.PRESSURE_A, self.pub_pa),
+                                     (contract.PRESSURE_B, self.pub_pb),
+                                     (contract.GROUND_TRUTH, self.pub_truth)],
+                         [(contract.VALVE_COMMAND, self.sub_cmd), (contract.RUN_CONFIG, sub_cfg)])
+        self.peers_ready: dict[str, str] = {}
+        self.create_subscription(DiagnosticArray, contract.DIAGNOSTICS.name, self._on_diagnostics,
+                                 runtime.sample_qos(contract.DIAGNOSTICS))
+
+        self.samples: int | None = None  # None: run until stopped
+        self.initial_angle: float | None = None if self.from_run_config else s.initial_angle
+        if not self.from_run_config:
+            self.samples = round(c.duration / self.ts) if c.duration > 0.0 else None
+        self.started = False
+        self.held = 0.0
+        self.awaiting = False
+        self.commands = 0
+        self.rejected = 0
+        self.clamped = 0
+        self.watchdog_trips = 0
+        self.watchdog_active = False
+        self.missed_ticks = 0
+        self.ticks = 0
+        self._cmd_since_tick = 0
+        self._commanded = False
+        self._last_valid = time.monotonic()
+        self._published_at = time.monotonic()
+        self._t0 = time.monotonic()
+        self._matched_at: float | None = None
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
+        self._tick_timer = None if self.lockstep else self.create_timer(
+            self.ts, self._tick, clock=steady, autostart=False)
+        self._timeout_timer = self.create_timer(0.05, self._check_lockstep, clock=steady) \
+            if self.lockstep else None
+
+        self._lat_pub_ns: dict[int, int] = {}
+        self._lat_cmds: collections.deque[tuple[int, float]] = collections.deque()
+        self._latencies: list[tuple[int, int, int]] = []
+        self._tick_ns: list[int] = []
+        if self.latency_log:
+            self.create_subscription(JointState, contract.CONTROLLER_STATE.name, self._on_state,
+                                     runtime.sample_qos(contract.CONTROLLER_STATE))
+        self.diag.values = {'mode': c.mode, 'seed': str(c.seed)}
+        self.diag.refresh = self._update_diag_values
+        self.diag.set(OK, 'waiting for the run config and the other nodes', publish_now=True)
+
+    # ------------------------------------------------------------------ start-up
+    def _on_run_config(self, msg: String) -> None:
+        if not self.from_run_config or self.initial_angle is not None:
+            return
+        try:
+            cfg = RunConfig.from_json(msg.data)
+            cfg.validate()
+            start = make_trajectory(cfg.trajectory, cfg.trajectory_params)
+        except (ValueError, TypeError) as err:
+            self.finish(runtime.EXIT_CONFIG, f'invalid /barrel/run_config: {err}')
+            return
+        if cfg.seed != self.common.seed:
+            self.finish(runtime.EXIT_CONFIG,
+                        f'the run config has seed {cfg.seed} but parameter seed is '
+                        f'{self.common.seed}; give both the same value (the /** section)')
+            return
+        duration = cfg.duration if cfg.duration is not None else start.duration
+        self.samples = round(duration / self.ts)
+        self.initial_angle = start.initial_angle
+        self.get_logger().info(f'run config: {cfg.trajectory}/{cfg.controller}/{cfg.preset} '
+                               f'seed {cfg.seed}, {self.samples} samples, start at '
+                               f'{start.initial_angle / _DEG:.3f}°')
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        if self.started:
+            return
+        for status in msg.status:
+            for kv in status.values:
+                if kv.key == 'ready':
+                    self.peers_ready[status.name.removeprefix('barrel_ros/')] = kv.value
+
+    def _links_ready(self) -> str:
+        own = self.links_pending()
+        if own:
+            return own
+        for name in sorted(self.suite_nodes - {self.get_name()}):
+            state = self.peers_ready.get(name)
+            if state != 'yes':
+                return f'node {name!r} ({state or "not heard from"})'
+        return ''
+
+    def _try_start(self) -> None:
+        if self.started:
+            return
+        now = time.monotonic()
+        waiting = 'the run config (/barrel/run_config)' if self.initial_angle is None else \
+            self._links_ready()
+        if waiting:
+            self._matched_at = None
+            if now - self._t0 > self.settings.start_timeout:
+                self.finish(runtime.EXIT_FAILURE,
+                            f'start-up timed out after {self.settings.start_timeout:g} s '
+                            f'waiting for {waiting}; start the other nodes (or check '
+                            'ROS_DOMAIN_ID / ROS_AUTOMATIC_DISCOVERY_RANGE)')
+            return
+        if self._matched_at is None:
+            self._matched_at = now
+        if now - self._matched_at < self.settings.start_settle:
+            return
+        self._start_timer.cancel()
+        assert self.initial_angle is not None
+        m0 = self.rig.reset(self.initial_angle)
+        self.held = self.rig.hold_point.command
+        self.started = True
+        self.running = True
+        self._last_valid = time.monotonic()
+        self.diag.set(OK, 'running', publish_now=True)
+        self.get_logger().info(f'{self.common.mode}: sample 0 at {m0.angle / _DEG:.3f}°')
+        self._publish(m0)
+        if self._tick_timer is not None:
+            self._tick_timer.reset()
+
+    # ------------------------------------------------------------------ samples
+    def _publish(self, m: Measurement) -> None:
+        k = m.index
+        if self.lockstep:
+            stamp = k * self._ts_ns
+            if self.pub_clock is not None and k % self.settings.clock_every == 0:
+                self._clock_msg.clock = cv.to_time(stamp)
+                self.pub_clock.publish(self._clock_msg)
+        else:
+            stamp = self.get_clock().now().nanoseconds
+        atm = self._atm
+        for msg in (self._enc, self._pa, self._pb, self._truth):
+            cv.set_header(msg.header, stamp, k)
+        self._enc.position = [m.angle]
+        self._pa.fluid_pressure = cv.absolute(m.pressure_a, atm)
+        self._pb.fluid_pressure = cv.absolute(m.pressure_b, atm)
+        self.awaiting = True
+        self._cmd_since_tick = 0
+        self._published_at = time.monotonic()
+        if self.latency_log:
+            self._lat_pub_ns[k] = time.monotonic_ns()
+        self.pub_enc.publish(self._enc)
+        self.pub_pa.publish(self._pa)
+        self.pub_pb.publish(self._pb)
+        t = self.rig.truth()
+        cv.fill_vector(self._truth, (t.angle, t.velocity, t.acceleration, t.chamber_a,
+                                     t.chamber_b, t.port_a, t.port_b, t.supply, t.spool,
+                                     t.command, t.disturbance))
+        self.pub_truth.publish(self._truth)
+
+    def _step(self) -> None:
+        k = self.rig.index
+        if self.samples is not None and k + 1 >= self.samples:
+            self.awaiting = False
+            self.finish(runtime.EXIT_OK, f'run complete: {self.samples} samples '
+                                         f'({self.samples * self.ts:g} s), '
+                                         f'{self.rejected} rejected / {self.clamped} clamped '
+                                         f'commands, {self.watchdog_trips} watchdog trips')
+            return
+        self._publish(self.rig.step(self.held))
+
+    def _on_command(self, msg: Float64) -> None:
+        u = float(msg.data)
+        self.commands += 1
+        self._cmd_since_tick += 1
+        if self.latency_log:
+            self._lat_cmds.append((time.monotonic_ns(), u))
+        if not math.isfinite(u):
+            self.rejected += 1
+            self.diag.set(WARN, f'rejected a non-finite valve command ({u}); holding '
+                                f'{self.held:.3f} V')
+        else:
+            limit = self.settings.command_limit
+            if abs(u) > limit:
+                self.clamped += 1
+                self.diag.set(WARN, f'clamped a valve command of {u:.3f} V to ±{limit:g} V')
+                u = math.copysign(limit, u)
+            self.held = u
+            self._commanded = True
+            self._last_valid = time.monotonic()
+            if self.watchdog_active:
+                self.watchdog_active = False
+                self.diag.set(OK, 'valve commands are back')
+        if self.lockstep and self.started and self.awaiting:
+            self.awaiting = False
+            self._step()
+
+    def _tick(self) -> None:
+        now = time.monotonic()
+        self.ticks += 1
+        if self.latency_log:
+            self._tick_ns.append(time.monotonic_ns())
+        if self._cmd_since_tick == 0:
+            self.missed_ticks += 1
+        if (self._commanded and not self.watchdog_active
+                and now - self._last_valid > self.settings.watchdog_timeout):
+            self.watchdog_active = True
+            self.watchdog_trips += 1
+            self.held = 0.0
+            self.diag.set(ERROR, f'no valid valve command for '
+                                 f'{self.settings.watchdog_timeout * 1e3:g} ms: holding 0 V')
+        if self.watchdog_active:
+            self.held = 0.0
+        self._step()
+
+    def _check_lockstep(self) -> None:
+        if self.started and self.awaiting and (
+                time.monotonic() - self._published_at > self.settings.lockstep_timeout):
+            self.finish(runtime.EXIT_FAILURE,
+                        f'lockstep: no valve command for sample {self.rig.index} within '
+                        f'{self.settings.lockstep_timeout:g} s; is the controller running? '
+                        '(see its log)')
+
+    # ------------------------------------------------------------------ benchmark probe
+    def _on_state(self, msg: JointState) -> None:
+        k = cv.index_of(msg.header)
+        if k < 0 or not msg.position:
+            return
+        u = float(msg.position[0])
+        sent = self._lat_pub_ns.pop(k, None)
+        while self._lat_cmds:
+            t_cmd, cmd = self._lat_cmds.popleft()
+            if cmd == u or (math.isnan(cmd) and math.isnan(u)):
+                if sent is not None:
+                    self._latencies.append((k, sent, t_cmd))
+                break
+        for old in [i for i in self._lat_pub_ns if i < k - 100]:
+            del self._lat_pub_ns[old]
+
+    def _update_diag_values(self) -> None:
+        self.diag.values.update({
+            'sample': str(self.rig.index), 'commands': str(self.commands),
+            'rejected_nonfinite': str(self.rejected), 'clamped': str(self.clamped),
+            'watchdog_trips': str(self.watchdog_trips), 'missed_ticks': str(self.missed_ticks),
+            'held_command_V': f'{self.held:.4f}'})
+
+    def drain(self, executor: object) -> None:
+        """Nothing queued matters once stopped."""
+
+    def on_shutdown(self) -> None:
+        """Publish the final status and, when benchmarking, the latency log."""
+        self.diag.publish()
+        if self.latency_log:
+            data = {'latencies': self._latencies, 'tick_ns': self._tick_ns,
+                    'ticks': self.ticks, 'missed_ticks': self.missed_ticks,
+                    'samples': self.rig.index + 1, 'commands': self.commands}
+            Path(self.latency_log).write_text(json.dumps(data), encoding='utf-8')
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``plant`` executable."""
+    return runtime.run(PlantNode, usage=USAGE, argv=argv)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,601 @@
+"""What every node of the suite shares: parameters, the spin loop, shutdown and diagnostics.
+
+**Parameters.** :func:`declare_section` declares one ROS parameter per field of a spec'd core
+dataclass (:func:`barrel_ros.core.config.spec`) with a ``ParameterDescriptor`` carrying the
+description, SI unit and range, so ``ros2 param describe`` shows them and rclpy rejects
+out-of-range values. A value out of range in a ``--params-file`` raises at declaration; it is
+turned into a :class:`StartupError` naming the key and the range, and the node exits with
+:data:`EXIT_CONFIG` before it publishes anything.
+
+**Spin loop and shutdown.** :func:`run` owns the process: it initialises rclpy *without* its
+signal handlers and installs its own for SIGINT/SIGTERM, which only set a flag; the loop
+``while not stopping: executor.spin_once(timeout)`` (the EventsExecutor, whose ``spin()`` stalls
+in this rclpy, see ``ros2_conventions.md``) then ends, the node's :meth:`SuiteNode.on_shutdown`
+runs while the context is still valid (the controller publishes a last 0 V, the recorder
+finalises its bag), and only then is the node destroyed and rclpy shut down. No spin thread.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import signal
+import sys
+import time
+from collections.abc import Callable, Sequence
+from types import FrameType
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import (
+    InvalidParameterTypeException,
+    InvalidParameterValueException,
+    ParameterUninitializedException,
+)
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import ok, try_shutdown
+
+from barrel_ros.core import contract
+from barrel_ros.core.config import iter_params
+from barrel_ros.core.errors import BarrelError
+from barrel_ros.nodes.conversions import qos_profile
+
+#: Exit status of a clean run (finished, or stopped by SIGINT/SIGTERM).
+EXIT_OK = 0
+#: Exit status of a run-time failure (lockstep timeout, lost stream, bag error).
+EXIT_FAILURE = 1
+#: Exit status of a configuration error found at start-up (parameter out of range, bad file).
+EXIT_CONFIG = 2
+
+#: Diagnostic levels (diagnostic_msgs/DiagnosticStatus), as plain ints for the core-free helpers.
+OK = 0
+WARN = 1
+ERROR = 2
+STALE = 3
+LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR', STALE: 'STALE'}
+
+#: The sample-triggered nodes and the plant's startup handshake depend on these names.
+HARDWARE_ID = 'barrel_ros'
+
+
+class StartupError(Exception):
+    """The node cannot start; the message says which parameter or resource and how to fix it.
+
+    Attributes:
+        exit_code: Process exit status to use.
+    """
+
+    def __init__(self, message: str, exit_code: int = EXIT_CONFIG) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
+class RunError(Exception):
+    """The run failed while running (raised from callbacks, reported, non-zero exit)."""
+
+
+# ---------------------------------------------------------------------------- parameters
+def _range_text(low: float, high: float, unit: str) -> str:
+    return f'[{low:g}, {high:g}] {unit}'
+
+
+def declare_number(node: Node, name: str, default: float | int, unit: str,
+                   valid: tuple[float, float], description: str, *,
+                   integer: bool = False, read_only: bool = True) -> Any:
+    """Declare one numeric parameter with a descriptor (description, unit, range) and read it.
+
+    Args:
+        node: The node.
+        name: Parameter name (dots for sections, ``ptp.target``).
+        default: Default value (SI ``unit``).
+        unit: SI unit, appended to the description.
+        valid: Inclusive range.
+        description: One line.
+        integer: Integer parameter (``IntegerRange``) instead of double.
+        read_only: Refuse changes after start-up (the core objects are built once).
+
+    Returns:
+        The value (int or float).
+
+    Raises:
+        StartupError: If the value given (params file or command line) is out of range or of
+            the wrong type, naming the key, the range and the unit.
+    """
+    low, high = valid
+    desc = ParameterDescriptor(description=f'{description} [{unit}], range '
+                                           f'{_range_text(low, high, unit)}',
+                               read_only=read_only)
+    if integer:
+        desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
+        value: Any = int(default)
+    else:
+        desc.floating_point_range = [FloatingPointRange(from_value=float(low),
+                                                        to_value=float(high), step=0.0)]
+        value = float(default)
+    try:
+        param = node.declare_parameter(name, value, desc)
+    except InvalidParameterValueException as err:
+        msg = (f'{node.get_name()}: parameter {name!r} is out of range: allowed '
+               f'{_range_text(low, high, unit)} ({description}); fix it in the params file or '
+               f'on the command line ({err})')
+        raise StartupError(msg) from err
+    except InvalidParameterTypeException as err:
+        kind = 'an integer' if integer else 'a floating-point number (write 6.0, not 6)'
+        msg = f'{node.get_name()}: parameter {name!r} must be {kind} in {unit} ({err})'
+        raise StartupError(msg) from err
+    got = param.value
+    if not integer and not math.isfinite(got):
+        msg = f'{node.get_name()}: parameter {name!r} must be finite, got {got}'
+        raise StartupError(msg)
+    return got
+
+
+def declare_vector(node: Node, name: str, default: Sequence[float], unit: str,
+                   valid: tuple[float, float], description: str) -> tuple[float, ...]:
+    """Declare a double-array parameter; every element must lie in ``valid``.
+
+    Raises:
+        StartupError: If an element is out of range or not a number.
+    """
+    low, high = valid
+    desc = ParameterDescriptor(
+        description=f'{description} [{unit}] per element, range {_range_text(low, high, unit)}',
+        read_only=True)
+    try:
+        param = node.declare_parameter(name, [float(v) for v in default], desc)
+    except (InvalidParameterValueException, InvalidParameterTypeException) as err:
+        msg = f'{node.get_name()}: parameter {name!r} must be a list of numbers in {unit} ({err})'
+        raise StartupError(msg) from err
+    values = tuple(float(v) for v in param.value)
+    for i, v in enumerate(values):
+        if not (math.isfinite(v) and low <= v <= high):
+            msg = (f'{node.get_name()}: parameter {name}[{i}] = {v:g} is out of range: allowed '
+                   f'{_range_text(low, high, unit)} ({description})')
+            raise StartupError(msg)
+    return values
+
+
+def declare_string(node: Node, name: str, default: str, description: str, *,
+                   choices: Sequence[str] | None = None, read_only: bool = True) -> str:
+    """Declare a string parameter (optionally one of ``choices``) and read it.
+
+    Raises:
+        StartupError: If the value is not a string or not one of ``choices``.
+    """
+    extra = f'one of {list(choices)}' if choices else ''
+    desc = ParameterDescriptor(description=description, additional_constraints=extra,
+                               read_only=read_only)
+    try:
+        value = node.declare_parameter(name, default, desc).value
+    except InvalidParameterTypeException as err:
+        msg = f'{node.get_name()}: parameter {name!r} must be a string ({err})'
+        raise StartupError(msg) from err
+    if choices is not None and value not in choices:
+        msg = (f'{node.get_name()}: parameter {name!r} is {value!r}; allowed values: '
+               f'{list(choices)}')
+        raise StartupError(msg)
+    return str(value)
+
+
+def declare_bool(node: Node, name: str, default: bool, description: str) -> bool:
+    """Declare a boolean parameter and read it.
+
+    Raises:
+        StartupError: If the value is not a boolean.
+    """
+    desc = ParameterDescriptor(description=description, read_only=True)
+    try:
+        return bool(node.declare_parameter(name, default, desc).value)
+    except InvalidParameterTypeException as err:
+        msg = f'{node.get_name()}: parameter {name!r} must be true or false ({err})'
+        raise StartupError(msg) from err
+
+
+def declare_string_list(node: Node, name: str, default: Sequence[str],
+                        description: str) -> list[str]:
+    """Declare a string-array parameter and read it (an empty list is allowed).
+
+    Raises:
+        StartupError: If the value is not a list of strings.
+    """
+    desc = ParameterDescriptor(description=description, read_only=True)
+    try:
+        param = node.declare_parameter(name, Parameter.Type.STRING_ARRAY, desc) if not default \
+            else node.declare_parameter(name, list(default), desc)
+        value = param.value
+    except ParameterUninitializedException:
+        return []
+    except InvalidParameterTypeException as err:
+        msg = f'{node.get_name()}: parameter {name!r} must be a list of strings ({err})'
+        raise StartupError(msg) from err
+    return [str(v) for v in (value or [])]
+
+
+def declare_section(node: Node, cls: type, prefix: str = '') -> dict[str, Any]:
+    """Declare every spec'd field of the core dataclass ``cls`` as ``<prefix>.<field>``.
+
+    Returns:
+        ``{field: value}`` in SI units (tuples for vector fields), ready for
+        :func:`barrel_ros.core.config.build_section`.
+
+    Raises:
+        StartupError: On any out-of-range or mistyped value, naming the key and range.
+    """
+    out: dict[str, Any] = {}
+    for name, info, default in iter_params(cls):
+        key = f'{prefix}.{name}' if prefix else name
+        if isinstance(default, tuple):
+            out[name] = declare_vector(node, key, default, info.unit, (info.low, info.high),
+                                       info.description)
+        else:
+            out[name] = declare_number(node, key, default, info.unit, (info.low, info.high),
+                                       info.description, integer=info.integer)
+    return out
+
+
+def section_values(instance: object) -> dict[str, Any]:
+    """The field values of a spec'd dataclass instance (for building a section from it)."""
+    return {f.name: getattr(instance, f.name) for f in dataclasses.fields(instance)}  # type: ignore[arg-type]
+
+
+# ---------------------------------------------------------------------------- diagnostics
+class Diagnostics:
+    """One node's ``DiagnosticStatus`` on ``/diagnostics`` (about 1 Hz, and on every change).
+
+    Args:
+        node: The node (publishes with its clock: sim time in lockstep).
+        name: Status name, ``barrel_ros/<node>``.
+        period: Publication period [s] on the node's clock.
+    """
+
+    def __init__(self, node: Node, name: str, period: float = 1.0) -> None:
+        self._node = node
+        self.name = name
+        self.level = OK
+        self.message = 'starting'
+        self.values: dict[str, str] = {}
+        #: Start-up link status ('yes' or what is pending), published as the ``ready`` value.
+        self.ready = ''
+        #: Called before each publication to refresh :attr:`values` (counters).
+        self.refresh: Callable[[], None] | None = None
+        self._pub = node.create_publisher(DiagnosticArray, contract.DIAGNOSTICS.name,
+                                          qos_profile(contract.DIAGNOSTICS.qos))
+        self._timer = node.create_timer(period, self.publish)
+
+    def set(self, level: int, message: str, *, publish_now: bool = False) -> None:
+        """Set the level and message; publish at once if the level changed (or if asked)."""
+        changed = level != self.level
+        # (rclpy refuses one call site logging at different severities: one line per level)
+        if changed and level >= ERROR:
+            self._node.get_logger().error(f'ERROR: {message}')
+        elif changed and level == WARN:
+            self._node.get_logger().warning(f'WARN: {message}')
+        elif changed and self.level >= WARN:
+            self._node.get_logger().info(f'back to {LEVEL_NAMES.get(level, level)}: {message}')
+        self.level = level
+        self.message = message
+        if changed or publish_now:
+            self.publish()
+
+    def publish(self) -> None:
+        """Publish the current status."""
+        if self.refresh is not None:
+            self.refresh()
+        values = [KeyValue(key=k, value=v) for k, v in self.values.items()]
+        if self.ready:
+            values.append(KeyValue(key='ready', value=self.ready))
+        status = DiagnosticStatus(level=bytes([self.level]), name=self.name,
+                                  message=self.message, hardware_id=HARDWARE_ID,
+                                  values=values)
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self._node.get_clock().now().to_msg()
+        self._pub.publish(msg)
+
+
+# ---------------------------------------------------------------------------- node base
+#: Which nodes subscribe to each per-sample topic (the suite's wiring), for the start-up check.
+SUBSCRIBERS: dict[str, frozenset[str]] = {
+    contract.ENCODER.name: frozenset({'trajectory', 'observer', 'controller', 'recorder'}),
+    contract.PRESSURE_A.name: frozenset({'observer', 'controller', 'recorder'}),
+    contract.PRESSURE_B.name: frozenset({'observer', 'controller', 'recorder'}),
+    contract.GROUND_TRUTH.name: frozenset({'recorder'}),
+    contract.REFERENCE.name: frozenset({'controller', 'recorder'}),
+    contract.ESTIMATE.name: frozenset({'controller', 'recorder'}),
+    contract.VALVE_COMMAND.name: frozenset({'plant', 'recorder'}),
+    contract.CONTROLLER_STATE.name: frozenset({'recorder'}),
+    contract.RUN_CONFIG.name: frozenset({'plant', 'recorder'}),
+}
+#: Which node publishes each topic in this suite (the run config comes from the trajectory).
+PUBLISHER: dict[str, str] = {**{t.name: t.publisher for t in contract.TOPICS},
+                             contract.RUN_CONFIG.name: 'trajectory'}
+
+
+class SuiteNode(Node):
+    """Base of every node: start-up link check, finish flag, shutdown hook.
+
+    **Start-up links.** With the ``suite_nodes`` parameter (the nodes of this run), a node is
+    *ready* once each of its publishers has matched every subscriber the suite's wiring
+    (:data:`SUBSCRIBERS`) expects among those nodes, and each of its subscriptions has matched
+    the expected publisher; it reports ``ready: yes`` (or what is pending) on /diagnostics
+    (steady clock) until its first sample. The plant starts only when every node
+    is ready, so sample 0 reaches every node over links that are up in both directions.
+    (The status is checked every 0.1 s and published on every change and every 0.5 s.)
+
+    **Finishing.** A callback that ends the run sets :meth:`finish` (exit status and reason);
+    the spin loop then stops, calls :meth:`on_shutdown` and exits with that status.
+    """
+
+    exit_code: int | None = None
+    exit_reason: str = ''
+    running: bool = False
+    ready: bool = False
+
+    def setup_links(self, diag: Diagnostics, pubs: Sequence[tuple[contract.Topic, Any]],
+                    subs: Sequence[tuple[contract.Topic, Any]]) -> None:
+        """Declare ``suite_nodes`` and start reporting readiness of ``pubs``/``subs``."""
+        self.suite_nodes = frozenset(declare_string_list(
+            self, 'suite_nodes', [],
+            'Nodes of this run; start-up waits until the links among them are matched '
+            '(empty: no start-up check)'))
+        self._diag = diag
+        self._pubs = list(pubs)
+        self._subs = list(subs)
+        from rclpy.clock import Clock  # noqa: PLC0415
+        from rclpy.clock_type import ClockType  # noqa: PLC0415
+
+        self._ready_timer = self.create_timer(0.1, self._report_ready,
+                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def links_pending(self) -> str:
+        """'' when every expected link is matched, else what is missing."""
+        nodes = self.suite_nodes
+        for topic, pub in self._pubs:
+            want = len(SUBSCRIBERS.get(topic.name, frozenset()) & nodes)
+            have = pub.get_subscription_count()
+            if have < want:
+                return f'{topic.name}: {have}/{want} subscribers matched'
+        for topic, sub in self._subs:
+            want = 1 if PUBLISHER.get(topic.name) in nodes else 0
+            have = sub.get_publisher_count()
+            if have < want:
+                return f'{topic.name}: {have}/{want} publishers matched'
+        return ''
+
+    def _report_ready(self) -> None:
+        if self.running:
+            self._ready_timer.cancel()
+            return
+        pending = self.links_pending()
+        self.ready = not pending
+        state = 'yes' if self.ready else f'no: {pending}'
+        self._ready_ticks = getattr(self, '_ready_ticks', 0) + 1
+        if state != self._diag.ready or self._ready_ticks % 5 == 0:
+            self._diag.ready = state
+            self._diag.publish()
+
+    def finish(self, code: int, reason: str) -> None:
+        """Ask the spin loop to stop after this callback with exit status ``code``."""
+        if self.exit_code is None:
+            self.exit_code = code
+            self.exit_reason = reason
+
+    def on_shutdown(self) -> None:
+        """Called once, with the context still valid, before the node is destroyed."""
+
+    def flush_publishers(self, timeout: float = 3.0) -> None:
+        """Wait (bounded) until every reliable reader acknowledged what this node published.
+
+        So the last samples of a run reach the recorder before the node goes away.
+        """
+        from rclpy.duration import Duration  # noqa: PLC0415
+
+        deadline = time.monotonic() + timeout
+        for _, pub in getattr(self, '_pubs', []):
+            left = deadline - time.monotonic()
+            if left <= 0.0 or not pub.wait_for_all_acked(Duration(seconds=left)):
+                self.get_logger().warning(f'{pub.topic_name}: not every subscriber '
+                                          'acknowledged the last messages')
+
+    def drain(self, executor: Any) -> None:
+        """Called after a stop request, before :meth:`on_shutdown`.
+
+        The recorder empties its queues here.
+        """
+
+
+def _install_signal_handlers(stop: list[str]) -> None:
+    def handler(signum: int, _frame: FrameType | None) -> None:
+        stop.append(signal.Signals(signum).name)
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+
+
+def make_executor(kind: str) -> Any:
+    """The executor: ``events`` (rclpy.experimental.EventsExecutor) or ``single``."""
+    if kind == 'events':
+        from rclpy.experimental.events_executor import EventsExecutor  # noqa: PLC0415
+
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
+def wants_help(argv: Sequence[str], usage: str) -> bool:
+    """Print ``usage`` and return True if ``-h``/``--help`` comes before ``--ros-args``."""
+    own = list(argv[1:argv.index('--ros-args')] if '--ros-args' in argv else argv[1:])
+    if '-h' in own or '--help' in own:
+        print(usage)
+        return True
+    return False
+
+
+def run(factory: Callable[[], SuiteNode], *, usage: str, argv: Sequence[str] | None = None,
+        executor_kind: str = 'events', poll: float = 0.05) -> int:
+    """Run one node until it finishes or SIGINT/SIGTERM, then shut down cleanly.
+
+    Args:
+        factory: Builds the node (after ``rclpy.init``); raises :class:`StartupError` or a
+            core :class:`~barrel_ros.core.errors.BarrelError` on bad configuration.
+        usage: Text printed for ``--help``.
+        argv: Process arguments (default ``sys.argv``).
+        executor_kind: ``events`` or ``single``.
+        poll: Longest time one ``spin_once`` blocks [s] (bounds the reaction to a signal).
+
+    Returns:
+        The process exit status.
+    """
+    args = list(sys.argv if argv is None else argv)
+    if wants_help(args, usage):
+        return EXIT_OK
+    stop: list[str] = []
+    _install_signal_handlers(stop)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node: SuiteNode | None = None
+    code = EXIT_OK
+    try:
+        try:
+            node = factory()
+        except StartupError as err:
+            print(f'error: {err}', file=sys.stderr)
+            return err.exit_code
+        except BarrelError as err:
+            print(f'error: configuration: {err}', file=sys.stderr)
+            return EXIT_CONFIG
+        executor = make_executor(os.environ.get('BARREL_ROS_EXECUTOR', executor_kind))
+        executor.add_node(node)
+        node.get_logger().info('started')
+        try:
+            while not stop and node.exit_code is None and ok():
+                executor.spin_once(timeout_sec=poll)
+        except RunError as err:
+            node.get_logger().error(str(err))
+            node.finish(EXIT_FAILURE, str(err))
+        except (KeyboardInterrupt, ExternalShutdownException):
+            stop.append('interrupt')
+        t_stop = time.monotonic()
+        if stop:
+            node.get_logger().info(f'stopping on {stop[0]}')
+            node.drain(executor)
+        code = node.exit_code if node.exit_code is not None else EXIT_OK
+        if node.exit_reason and code == EXIT_OK:
+            node.get_logger().info(node.exit_reason)
+        elif node.exit_reason:
+            node.get_logger().error(node.exit_reason)
+            print(f'error: {node.get_name()}: {node.exit_reason}', file=sys.stderr)
+        node.flush_publishers()
+        t_flushed = time.monotonic()
+        node.on_shutdown()
+        executor.remove_node(node)
+        executor.shutdown(timeout_sec=1.0)
+        node.get_logger().info(f'stopped (exit status {code}) in '
+                               f'{time.monotonic() - t_stop:.2f} s, '
+                               f'{t_flushed - t_stop:.2f} s of it draining and flushing')
+    finally:
+        if node is not None:
+            node.destroy_node()
+        try_shutdown()
+    return code
+
+
+def spin_until(node: Node, executor: Any, condition: Callable[[], bool], timeout: float,
+               stop: Callable[[], bool] | None = None) -> bool:
+    """Spin ``executor`` until ``condition()`` holds or ``timeout`` [s, wall] passes."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline or (stop is not None and stop()):
+            return False
+        executor.spin_once(timeout_sec=0.01)
+    return True
+
+
+# ---------------------------------------------------------------------------- shared run keys
+#: Time modes.
+MODES = ('realtime', 'lockstep')
+#: Executors.
+EXECUTORS = ('events', 'single')
+
+
+@dataclasses.dataclass(frozen=True)
+class Common:
+    """The run-level parameters every node of a run shares (the ``/**`` section).
+
+    Attributes:
+        mode: ``realtime`` or ``lockstep``.
+        seed: Sensor noise seed.
+        rig_params_path: Rig parameter YAML ('' = built-in defaults).
+        rig: The loaded, validated rig parameters.
+        sample_period: Ts [s].
+        atmospheric: Atmospheric pressure [Pa] (absolute ⇄ gauge).
+        trajectory: Trajectory kind.
+        controller: ``smc`` or ``pivf``.
+        preset: Controller preset name or YAML path.
+        duration: Run length [s] (0 = the trajectory's own).
+    """
+
+    mode: str
+    seed: int
+    rig_params_path: str
+    rig: Any
+    sample_period: float
+    atmospheric: float
+    trajectory: str
+    controller: str
+    preset: str
+    duration: float
+
+
+def declare_common(node: Node) -> Common:
+    """Declare and read the shared run parameters and load the rig parameters.
+
+    Raises:
+        StartupError: On a bad value, naming the key.
+        BarrelError: If the rig parameter file is invalid (the core names the key).
+    """
+    from barrel_ros.core.control.trajectory import TRAJECTORY_KINDS  # noqa: PLC0415
+    from barrel_ros.core.loop import CONTROLLERS  # noqa: PLC0415
+    from barrel_ros.core.rig.params import load_rig_parameters  # noqa: PLC0415
+
+    mode = declare_string(node, 'mode', 'realtime',
+                          'Time mode: realtime (2 ms wall clock) or lockstep (the plant steps '
+                          'only after each command; sim time on /clock)', choices=MODES)
+    seed = declare_number(node, 'seed', 0, '1', (0, 2**31 - 1), 'Sensor noise seed',
+                          integer=True)
+    path = declare_string(node, 'rig_params', '',
+                          "Rig parameter YAML file ('' = the built-in defaults)")
+    trajectory = declare_string(node, 'trajectory', 'ptp', 'Trajectory kind',
+                                choices=sorted(TRAJECTORY_KINDS))
+    controller = declare_string(node, 'controller', 'smc', 'Controller', choices=CONTROLLERS)
+    preset = declare_string(node, 'preset', 'tuned',
+                            'Controller preset: a shipped name (tuned, paper) or a YAML path')
+    duration = declare_number(node, 'duration', 0.0, 's', (0.0, 86400.0),
+                              "Run length (0 = the trajectory's own duration)")
+    rig = load_rig_parameters(path or None)
+    return Common(mode=mode, seed=int(seed), rig_params_path=path, rig=rig,
+                  sample_period=rig.sensors.sample_period, atmospheric=rig.oil.atmospheric,
+                  trajectory=trajectory, controller=controller, preset=preset,
+                  duration=float(duration))
+
+
+def sample_qos(topic: contract.Topic) -> Any:
+    """The contract QoS of ``topic`` as an rclpy profile."""
+    return qos_profile(topic.qos)
+
+
+#: Publisher history depth of per-sample topics in lockstep. The contract's depth (10) is what
+#: the bag records and what real time uses; in lockstep the writers keep more history, so a
+#: reader that falls behind for a moment (the recorder on a loaded machine) is repaired by the
+#: reliable protocol instead of losing samples — the run must be complete to be repeatable.
+LOCKSTEP_DEPTH = contract.LOCKSTEP_DEPTH
+
+
+def publisher_qos(topic: contract.Topic, lockstep: bool) -> Any:
+    """QoS of a per-sample publisher: the contract's, deeper history in lockstep."""
+    return qos_profile(topic.qos, depth=max(topic.qos.depth, LOCKSTEP_DEPTH)
+                       if lockstep and (topic.per_sample or topic is contract.VALVE_COMMAND)
+                       else None)

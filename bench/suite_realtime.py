@@ -1,0 +1,203 @@
+"""Benchmark the node suite: real-time loop timing and CPU, and lockstep throughput (JSON).
+
+Real time: ``scripts/barrel_launch --mode realtime`` (sine trajectory, the full suite as five
+processes) for ``--duration`` seconds with the plant's latency probe on (``latency_log``: the
+plant stamps each sample's publication and each valve command's arrival on its steady clock and
+matches them through ``/barrel/controller/state``). Reported:
+
+* sample period jitter (publication-to-publication interval minus Ts): p50/p99/max of |dev|;
+* loop latency, sample k published → command k received by the plant: p50/p99/max;
+* fraction of samples whose command missed the next tick (arrived later than one period after
+  the sample, or never);
+* CPU per node from /proc (utime+stime over the steady part of the run), % of one core;
+
+Lockstep: ``--mode lockstep`` for ``--lockstep-duration`` seconds of sim time; throughput =
+sim time / wall time between the plant's first and last sample (from its log stamps).
+
+Usage: ``python bench/suite_realtime.py [--duration 60] [--lockstep-duration 20] [--out F]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+ROOT = Path(__file__).resolve().parents[1]
+LAUNCH = ROOT / 'scripts' / 'barrel_launch'
+NODES = ('plant', 'trajectory', 'observer', 'controller', 'recorder')
+TS = 0.002
+TARGETS = {'latency_p99_ms': 1.0, 'missed_fraction': 0.002, 'suite_cpu_percent': 80.0,
+           'lockstep_speedup': 3.0}
+_STAMP = re.compile(r'\[(\d+\.\d+)\] \[plant\]: (.*)')
+_CLK = os.sysconf('SC_CLK_TCK')
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(random.randint(10, 100))
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    return env
+
+
+def _node_pids(logs: Path) -> dict[str, int]:
+    pids: dict[str, int] = {}
+    for entry in Path('/proc').iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            cmd = (entry / 'cmdline').read_bytes().split(b'\0')
+        except OSError:
+            continue
+        text = b' '.join(cmd).decode(errors='replace')
+        if str(logs) not in text:
+            continue
+        for name in NODES:
+            if f'lib/barrel_ros/{name} ' in text:
+                pids[name] = int(entry.name)
+    return pids
+
+
+def _cpu_ticks(pid: int) -> int:
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return int(fields[11]) + int(fields[12])  # utime, stime
+
+
+def _plant_events(log: Path) -> dict[str, float]:
+    events: dict[str, float] = {}
+    for line in log.read_text().splitlines():
+        m = _STAMP.search(line)
+        if m and 'sample 0 at' in m.group(2):
+            events['start'] = float(m.group(1))
+        elif m and m.group(2).startswith('run complete'):
+            events['end'] = float(m.group(1))
+    return events
+
+
+def _wait_start(proc: subprocess.Popen[bytes], log: Path, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            msg = f'barrel_launch exited early with status {proc.returncode}'
+            raise RuntimeError(msg)
+        if log.is_file() and 'sample 0 at' in log.read_text():
+            return
+        time.sleep(0.05)
+    raise RuntimeError('the plant did not start within the timeout')
+
+
+def _pct(x: npt.NDArray[np.floating[Any]], q: float) -> float:
+    return float(np.percentile(x, q)) if x.size else float('nan')
+
+
+def realtime(duration: float, work: Path) -> dict[str, Any]:
+    """Run the suite in real time and measure it."""
+    bag = work / 'realtime'
+    lat_file = work / 'latency.json'
+    params = work / 'bench.yaml'
+    params.write_text(f"plant:\n  ros__parameters:\n    latency_log: '{lat_file}'\n",
+                      encoding='utf-8')
+    logs = Path(f'{bag}.logs')
+    proc = subprocess.Popen(
+        ['bash', str(LAUNCH), '--mode', 'realtime', '--trajectory', 'sine', '--duration',
+         str(duration), '--bag', str(bag), '--params-file', str(params), '--no-summary'],
+        env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        start_new_session=True)
+    _wait_start(proc, logs / 'plant.log', 120)
+    time.sleep(min(1.0, duration / 10))
+    pids = _node_pids(logs)
+    t0 = time.monotonic()
+    c0 = {n: _cpu_ticks(p) for n, p in pids.items()}
+    time.sleep(max(0.5, duration - min(1.0, duration / 10) - 1.0))
+    c1 = {n: _cpu_ticks(p) for n, p in pids.items()}
+    elapsed = time.monotonic() - t0
+    rc = proc.wait(timeout=duration + 120)
+    cpu = {n: 100.0 * (c1[n] - c0[n]) / _CLK / elapsed for n in c0}
+    data = json.loads(lat_file.read_text())
+    lat = np.array(data['latencies'], dtype=np.int64).reshape(-1, 3)
+    lat_ms = (lat[:, 2] - lat[:, 1]) * 1e-6
+    sent = np.sort(lat[:, 1])
+    ticks = np.array(data['tick_ns'], dtype=np.int64)
+    period_ms = np.diff(ticks) * 1e-6
+    dev = np.abs(period_ms - TS * 1e3)
+    samples = int(data['samples'])
+    late = int(np.count_nonzero(lat_ms > TS * 1e3)) + (samples - lat.shape[0])
+    return {
+        'duration_s': duration, 'exit_status': rc, 'samples': samples,
+        'commands_matched': int(lat.shape[0]),
+        'period_ms': {'p50': _pct(period_ms, 50), 'p99': _pct(period_ms, 99),
+                      'max': float(period_ms.max()) if period_ms.size else float('nan')},
+        'jitter_ms': {'p50': _pct(dev, 50), 'p99': _pct(dev, 99),
+                      'max': float(dev.max()) if dev.size else float('nan'),
+                      'std_period': float(period_ms.std()) if period_ms.size else float('nan')},
+        'latency_ms': {'p50': _pct(lat_ms, 50), 'p99': _pct(lat_ms, 99),
+                       'max': float(lat_ms.max()) if lat_ms.size else float('nan')},
+        'missed_next_tick': {'count': late, 'fraction': late / max(samples, 1),
+                             'ticks_without_command': int(data['missed_ticks'])},
+        'publication_span_s': float((sent[-1] - sent[0]) * 1e-9) if sent.size else 0.0,
+        'cpu_percent_of_one_core': {**{n: round(v, 1) for n, v in cpu.items()},
+                                    'suite': round(sum(cpu.values()), 1)},
+    }
+
+
+def lockstep(duration: float, work: Path) -> dict[str, Any]:
+    """Run the suite in lockstep and measure its throughput."""
+    bag = work / 'lockstep'
+    wall0 = time.monotonic()
+    rc = subprocess.run(
+        ['bash', str(LAUNCH), '--mode', 'lockstep', '--trajectory', 'sine', '--duration',
+         str(duration), '--bag', str(bag), '--no-summary'],
+        env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        start_new_session=True, check=False, timeout=duration * 20 + 120).returncode
+    total = time.monotonic() - wall0
+    ev = _plant_events(Path(f'{bag}.logs') / 'plant.log')
+    loop = ev.get('end', float('nan')) - ev.get('start', float('nan'))
+    return {'sim_duration_s': duration, 'exit_status': rc, 'loop_wall_s': loop,
+            'speedup_vs_realtime': duration / loop if loop > 0 else float('nan'),
+            'launch_total_wall_s': total}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run both parts and print (or write) the JSON report."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--duration', type=float, default=60.0, help='real-time run [s]')
+    parser.add_argument('--lockstep-duration', type=float, default=20.0,
+                        help='lockstep run [s of sim time]')
+    parser.add_argument('--out', type=Path, help='also write the JSON here')
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix='barrel_bench_') as tmp:
+        work = Path(tmp)
+        rt = realtime(args.duration, work)
+        ls = lockstep(args.lockstep_duration, work)
+    report = {
+        'machine': {'cpus': os.cpu_count(), 'load_avg_1m_at_end': os.getloadavg()[0]},
+        'realtime': rt, 'lockstep': ls, 'targets': TARGETS,
+        'meets': {
+            'latency_p99_ms': rt['latency_ms']['p99'] <= TARGETS['latency_p99_ms'],
+            'missed_fraction': rt['missed_next_tick']['fraction']
+            <= TARGETS['missed_fraction'],
+            'suite_cpu_percent': rt['cpu_percent_of_one_core']['suite']
+            <= TARGETS['suite_cpu_percent'],
+            'lockstep_speedup': ls['speedup_vs_realtime'] >= TARGETS['lockstep_speedup'],
+        },
+    }
+    text = json.dumps(report, indent=2)
+    print(text)
+    if args.out:
+        args.out.write_text(text + '\n', encoding='utf-8')
+    return 0 if rt['exit_status'] == 0 and ls['exit_status'] == 0 else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,117 @@
+# ros__parameters of every node of the barrel_ros suite, SI units throughout.
+# Load with: <exe> --ros-args --params-file config/suite.yaml [--params-file run.yaml]
+# (scripts/barrel_launch loads this file, then a generated one with the run's /** keys).
+# Generated from the nodes' spec'd parameter classes; every key has a ParameterDescriptor
+# with description, unit and range (ros2 param describe <node> <key>).
+
+# Run-level keys every node shares (the trajectory node records them in /barrel/run_config).
+/**:
+  ros__parameters:
+    # Time mode: realtime (2 ms wall clock) or lockstep (plant steps after each command)
+    mode: realtime
+    # Sensor noise seed
+    seed: 0
+    # Rig parameter YAML ('' = built-in defaults, same as config/rig.yaml)
+    rig_params: ''
+    # Trajectory kind: ptp | sine | multisine
+    trajectory: ptp
+    # Controller: smc | pivf
+    controller: smc
+    # Controller preset: tuned | paper | path to a preset YAML
+    preset: tuned
+    # Run length [s] (0 = the trajectory's own duration)
+    duration: 0.0
+    # Nodes of this run: the plant starts once the links among them are matched
+    suite_nodes: [plant, trajectory, observer, controller, recorder]
+    # Stream supervision (observer and controller) and soft angle limits (controller)
+    safety:
+      # No sample for this many periods: the stream is stale [2, 10000] samples
+      stale_periods: 25
+      # Consecutive valid samples before control resumes [1, 100000] samples
+      recovery_samples: 5
+      # Soft lower angle limit (inside the 0° end stop) [0, 1.3] rad
+      soft_min_angle: 0.017453292519943295
+      # Soft upper angle limit (inside the 75° end stop) [0.02, 1.309] rad
+      soft_max_angle: 1.2915436464758039
+
+plant:
+  ros__parameters:
+    # Wait for /barrel/run_config and start where its trajectory starts, for its duration
+    initial_angle_from_run_config: true
+    # Benchmark probe: per-sample latency log JSON ('' = off)
+    latency_log: ''
+    # Initial barrel angle at rest (without a run config) [0, 1.309] rad
+    initial_angle: 0.6283185307179586
+    # No valid valve command for this long: hold 0 V [0.001, 60] s
+    watchdog_timeout: 0.05
+    # Valve commands beyond ±this are clamped and counted [0.01, 100] V
+    command_limit: 10.0
+    # Lockstep: longest wait for the command of a sample [0.01, 3600] s
+    lockstep_timeout: 10.0
+    # Longest wait for the run config and the other nodes [0, 3600] s
+    start_timeout: 60.0
+    # Wait after every subscriber is matched before sample 0 [0, 60] s
+    start_settle: 0.2
+    # Lockstep: publish /clock every this many samples [1, 1000] samples
+    clock_every: 10
+    # /diagnostics period [0.05, 60] s
+    diagnostics_period: 1.0
+
+trajectory:
+  ros__parameters:
+    # Exit (status 0) after the reference of the last sample of the run
+    exit_when_done: true
+    ptp:
+      # Start angle [-3.14159, 3.14159] rad
+      start: 0.3490658503988659
+      # Target [-3.14159, 3.14159] rad
+      target: 0.8726646259971648
+      # Hold before the first move [0, 600] s
+      settle: 2.0
+      # Move time out [0.05, 600] s
+      move_time: 3.0
+      # Hold at the target [0, 600] s
+      dwell: 5.0
+      # Move time back [0.05, 600] s
+      return_time: 3.0
+      # Hold after the return [0, 600] s
+      final_dwell: 5.0
+      # Blend-in from rig angle [0, 600] s
+      blend_time: 1.5
+    sine:
+      # Mean angle [-3.14159, 3.14159] rad
+      offset: 0.6283185307179586
+      # Amplitude [0, 3.14159] rad
+      amplitude: 0.10471975511965978
+      # Angular frequency [0, 100] rad/s
+      omega: 1.5707963267948966
+      # Phase [-6.28319, 6.28319] rad
+      phase: 0.0
+      # Run length [0.01, 3600] s
+      duration: 20.0
+      # Blend-in (one period) [0, 600] s
+      blend_time: 4.0
+    multisine:
+      # Mean angle [-3.14159, 3.14159] rad
+      offset: 0.6283185307179586
+      # Component amplitudes [0, 3.14159] rad
+      amplitudes: [0.10471975511965978, 0.10471975511965978, 0.10471975511965978]
+      # Component angular frequencies [0, 100] rad/s
+      omegas: [1.5707963267948966, 1.8849555921538759, 0.6283185307179586]
+      # Component phases [-6.28319, 6.28319] rad
+      phases: [0.0, 1.5707963267948966, 0.0]
+      # Run length [0.01, 3600] s
+      duration: 20.0
+      # Blend-in (one period) [0, 600] s
+      blend_time: 4.0
+
+recorder:
+  ros__parameters:
+    # Bag directory to create (scripts/barrel_launch sets it)
+    bag: ''
+    # Close the pending MCAP chunk this often (wall clock) [0.05, 60] s
+    flush_period: 1.0
+    # On stop: keep recording until no sample or command arrived for this long [0.01, 10] s
+    drain_quiet: 0.3
+    # On stop: longest time spent draining [0, 600] s
+    drain_timeout: 10.0

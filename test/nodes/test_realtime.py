@@ -1,0 +1,45 @@
+"""A short real-time run at 500 Hz through the launch script: the loop ran and recorded.
+
+No timing figures are asserted (that is bench/suite_realtime.py's job), only that every sample
+was published and recorded, that commands came back and that the run tracked.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from barrel_ros.bag.reader import read_bag
+from barrel_ros.core import contract
+
+from .conftest import Processes, run_launch
+
+
+def test_realtime_run_closes_the_loop_and_records_every_topic(
+        procs: Processes, tmp_path: Path) -> None:
+    bag = tmp_path / 'bag'
+    rc, out = run_launch(procs, '--mode', 'realtime', '--duration', '1.5', '--seed', '2',
+                         '--bag', str(bag))
+    assert rc == 0, out
+    ros = read_bag(bag)
+    samples = 750
+    enc = ros[contract.ENCODER.name]
+    assert len(enc) == samples
+    assert np.array_equal(enc.index, np.arange(samples))
+    assert np.all(np.diff(enc.stamp_ns) > 0)
+    for t in (contract.PRESSURE_A, contract.PRESSURE_B, contract.GROUND_TRUTH):
+        assert len(ros[t.name]) == samples, t.name
+    state = ros[contract.CONTROLLER_STATE.name]
+    assert len(state) > samples // 2
+    assert set(state.index.tolist()) <= set(enc.index.tolist())
+    assert len(ros[contract.VALVE_COMMAND.name]) >= len(state)
+    # stamps of derived streams are copies of the sample's stamp
+    order = {int(k): s for k, s in zip(enc.index, enc.stamp_ns, strict=True)}
+    assert all(order[int(k)] == s for k, s in zip(state.index, state.stamp_ns, strict=True))
+    truth = ros[contract.GROUND_TRUTH.name].column('theta')
+    ref = ros[contract.REFERENCE.name]
+    xd = dict(zip(ref.index.tolist(), ref.column('xd').tolist(), strict=True))
+    err = [abs(truth[k] - xd[k]) for k in range(samples) if k in xd]
+    assert np.degrees(max(err)) < 1.0
+    assert len(ros[contract.RUN_CONFIG.name]) == 1

@@ -1,0 +1,88 @@
+"""The replay node: a bag's sensor streams published again, in order, with their spacing."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from barrel_ros.core import contract
+from test.bag.synthetic import Run, ptp_run, write_bag
+from test.nodes.conftest import PYTHON, Processes
+
+SAMPLES = 150
+SENSORS = [contract.ENCODER.name, contract.PRESSURE_A.name, contract.PRESSURE_B.name]
+LISTENER = Path(__file__).with_name('replay_listener.py')
+
+
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    full = ptp_run()
+    run = Run(full.index[:SAMPLES], full.xd[:SAMPLES], full.xd_dot[:SAMPLES],
+              full.theta[:SAMPLES], full.u[:SAMPLES], full.pa[:SAMPLES], full.pb[:SAMPLES])
+    topics = (*contract.RIG_TOPICS, contract.REFERENCE)
+    return write_bag(tmp_path_factory.mktemp('replay') / 'short', run, topics=topics)
+
+
+def listener(procs: Processes, out: Path, expect: int, *extra: str) -> Any:
+    return procs.start([PYTHON, str(LISTENER), '--out', str(out), '--expect', str(expect),
+                        *extra], 'listener')
+
+
+def received(out: Path) -> dict[str, list[list[Any]]]:
+    by_topic: dict[str, list[list[Any]]] = {t: [] for t in SENSORS}
+    for rec in json.loads(out.read_text()):
+        by_topic[rec[0]].append(rec)
+    return by_topic
+
+
+def assert_in_order(by_topic: dict[str, list[list[Any]]], count: int) -> None:
+    assert {t: len(r) for t, r in by_topic.items()} == dict.fromkeys(SENSORS, count)
+    for topic, recs in by_topic.items():
+        assert [r[1] for r in recs] == [str(k) for k in range(count)], topic
+        assert [r[2] for r in recs] == [k * 2_000_000 for k in range(count)], topic
+
+
+def test_realtime_replay_publishes_every_sensor_message_in_order_with_its_spacing(
+        procs: Processes, bag: Path, tmp_path: Path) -> None:
+    out = tmp_path / 'rx.json'
+    lis = listener(procs, out, 3 * SAMPLES)
+    node = procs.node('replay', f'bag:={bag}')
+    assert node.wait(timeout=60) == 0, procs.output('replay')
+    assert lis.wait(timeout=30) == 0, procs.output('listener')
+    by_topic = received(out)
+    assert_in_order(by_topic, SAMPLES)
+    enc = by_topic[contract.ENCODER.name]
+    recorded_span = (SAMPLES - 1) * 0.002
+    # original spacing, not as fast as possible (a loose bound, not a timing figure)
+    assert enc[-1][3] - enc[0][3] > 0.5 * recorded_span
+
+
+def test_lockstep_replay_waits_for_each_command(procs: Processes, bag: Path,
+                                                tmp_path: Path) -> None:
+    out = tmp_path / 'rx.json'
+    lis = listener(procs, out, 3 * SAMPLES, '--command')
+    node = procs.node('replay', f'bag:={bag}', 'mode:=lockstep')
+    assert node.wait(timeout=60) == 0, procs.output('replay')
+    assert lis.wait(timeout=30) == 0, procs.output('listener')
+    assert_in_order(received(out), SAMPLES)
+    assert 'replay complete' in procs.output('replay')
+
+
+def test_lockstep_replay_stops_without_commands(procs: Processes, bag: Path,
+                                                tmp_path: Path) -> None:
+    out = tmp_path / 'rx.json'
+    lis = listener(procs, out, 3 * SAMPLES)
+    node = procs.node('replay', f'bag:={bag}', 'mode:=lockstep', 'lockstep_timeout:=0.5')
+    assert node.wait(timeout=60) == 1
+    assert 'no /barrel/valve_command within 0.5 s after sample 0' in procs.output('replay')
+    assert procs.stop(lis) == 0  # the listener writes what it got on SIGINT
+    assert_in_order(received(out), 1)  # sample 0 only
+
+
+def test_missing_bag_is_a_startup_error(procs: Processes, tmp_path: Path) -> None:
+    node = procs.node('replay', f'bag:={tmp_path / "nope"}')
+    assert node.wait(timeout=60) == 2
+    assert 'no such bag' in procs.output('replay')

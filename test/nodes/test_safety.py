@@ -1,0 +1,142 @@
+"""Safety, with the real nodes: a stalled or corrupt sensor stream, and bad valve commands.
+
+* Stream stopped (the stand-in rig pauses its sensors for 100 periods) → the controller sends
+  0 V within ``safety.stale_periods`` (+ scheduling slack) periods and only 0 V until the
+  stream is back, raises ERROR on /diagnostics, and resumes control after
+  ``safety.recovery_samples`` valid samples. A NaN encoder angle → 0 V for that sample and
+  the recovery samples, ERROR, then control again; the observer gives no estimate for it.
+* The plant never integrates NaN/inf commands and clamps out-of-range ones to ±10 V
+  (ground truth ``u_applied``), counts both on /diagnostics, and its watchdog holds 0 V when
+  commands stop.
+
+Periods are counted by the rig's (or plant's) own sample clock, not measured in seconds.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rosbags.rosbag2 import Reader
+
+from barrel_ros.bag.encode import TYPESTORE
+from barrel_ros.bag.reader import read_bag
+from barrel_ros.core import contract
+
+from .conftest import PYTHON, Processes, wait_for
+from .test_hil import hil_run
+
+STALE = 25      # safety.stale_periods (config/suite.yaml)
+RECOVERY = 5    # safety.recovery_samples
+SLACK = 10      # scheduling slack on a loaded 2-core machine [periods]
+
+
+def diagnostics(bag: Path) -> list[tuple[str, int, str, dict[str, str]]]:
+    """Every status recorded on /diagnostics: (name, level, message, values)."""
+    out = []
+    with Reader(bag) as reader:
+        conns = [c for c in reader.connections if c.topic == contract.DIAGNOSTICS.name]
+        for conn, _, raw in reader.messages(connections=conns):
+            msg: Any = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+            for s in msg.status:
+                level = s.level if isinstance(s.level, int) else int.from_bytes(s.level, 'little')
+                out.append((s.name, level, s.message, {kv.key: kv.value for kv in s.values}))
+    return out
+
+
+def test_stalled_and_nan_sensor_streams_command_zero_raise_error_and_recover(
+        procs: Processes, ros_env: dict[str, str], tmp_path: Path) -> None:
+    bag = tmp_path / 'bag'
+    pause_at, pause_len, nan_at, nan_len = 300, 100, 800, 3
+    rc, out, rig = hil_run(procs, ros_env, bag, '2.4', '--pause-at', str(pause_at),
+                           '--pause-len', str(pause_len), '--nan-at', str(nan_at),
+                           '--nan-len', str(nan_len))
+    assert rc == 0, out
+    first = rig['first_command']
+    assert isinstance(first, int)
+    commands = [(int(t), float(u)) for t, u in rig['commands']]  # type: ignore[union-attr]
+
+    # --- stream paused at rig tick p0 for pause_len ticks
+    p0, p1 = first + pause_at, first + pause_at + pause_len
+    during = [(t, u) for t, u in commands if p0 <= t < p1]
+    zeros = [t for t, u in during if u == 0.0]
+    assert zeros, 'no 0 V command while the sensor stream was stopped'
+    assert zeros[0] - p0 <= STALE + SLACK, f'0 V only {zeros[0] - p0} periods after the stop'
+    assert all(u == 0.0 for t, u in during if t >= zeros[0]), 'non-zero command while stale'
+    assert any(u != 0.0 for t, u in commands if t >= p1 + RECOVERY + SLACK), 'no recovery'
+
+    ros = read_bag(bag)
+    state = ros[contract.CONTROLLER_STATE.name]
+    u = dict(zip(state.index.tolist(), state.column('u').tolist(), strict=True))
+    # the first samples after the pause are recovery samples: 0 V
+    back = [k for k in sorted(u) if k >= p1][:RECOVERY - 1]
+    assert back
+    assert all(u[k] == 0.0 for k in back), [u[k] for k in back]
+    assert any(u[k] != 0.0 for k in sorted(u) if k >= p1 + RECOVERY)
+
+    # --- NaN encoder for nan_len samples from rig tick n0 (= sample index)
+    n0 = first + nan_at
+    bad = list(range(n0, n0 + nan_len + RECOVERY - 1))
+    assert all(u.get(k, 0.0) == 0.0 for k in bad), [u.get(k) for k in bad]
+    assert any(u[k] != 0.0 for k in sorted(u) if k > bad[-1] + 1)
+    est = set(ros[contract.ESTIMATE.name].index.tolist())
+    assert not est & set(range(n0, n0 + nan_len))
+    assert all(math.isfinite(v) for _, v in commands)
+
+    status = diagnostics(bag)
+    ctrl = [(lvl, msg) for name, lvl, msg, _ in status if name == 'barrel_ros/controller']
+    assert any(lvl == 2 and 'no sensor sample' in msg for lvl, msg in ctrl), ctrl
+    assert any(lvl == 2 and 'non-finite' in msg for lvl, msg in ctrl), ctrl
+    assert any(lvl == 0 and 'recovered' in msg for lvl, msg in ctrl), ctrl
+    assert any(name == 'barrel_ros/observer' and lvl == 2 for name, lvl, _, _ in status)
+
+
+COMMANDER = r'''
+import math, sys, time
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+rclpy.init()
+node = rclpy.create_node('bad_commander')
+qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+pub = node.create_publisher(Float64, '/barrel/valve_command', qos)
+seen = []
+node.create_subscription(JointState, '/barrel/encoder', seen.append, qos)
+while not seen or pub.get_subscription_count() < 2:  # the plant runs and both listen
+    rclpy.spin_once(node, timeout_sec=0.05)
+values = [math.nan, math.inf, -math.inf, 50.0, -50.0, 1.0]
+for i in range(int(sys.argv[1])):
+    pub.publish(Float64(data=values[i % len(values)]))
+    time.sleep(0.002)
+node.destroy_node()
+rclpy.shutdown()
+'''
+
+
+def test_plant_never_integrates_nan_clamps_out_of_range_and_watchdog_holds_zero(
+        procs: Processes, tmp_path: Path) -> None:
+    bag = tmp_path / 'bag'
+    rec = procs.node('recorder', f'bag:={bag}', 'suite_nodes:=[plant,recorder]')
+    wait_for(lambda: '[recorder]: started' in procs.output('recorder'), 60, 'the recorder')
+    cmd = procs.start([PYTHON, '-c', COMMANDER, '600'], 'commander')
+    plant = procs.node('plant', 'initial_angle_from_run_config:=false', 'duration:=3.0',
+                       'watchdog_timeout:=0.05', 'suite_nodes:=[plant,recorder]')
+    assert plant.wait(timeout=120) == 0, procs.output('plant')
+    assert cmd.wait(timeout=60) == 0, procs.output('commander')
+    assert Processes.stop(rec) == 0
+    ros = read_bag(bag)
+    applied = ros[contract.GROUND_TRUTH.name].column('u_applied')
+    assert np.all(np.isfinite(applied))
+    assert np.all(np.abs(applied) <= 10.0)
+    assert np.any(applied == 10.0)
+    assert np.any(applied == -10.0)
+    assert applied[-1] == 0.0  # commands stopped: the watchdog holds 0 V
+    final = [v for name, _, _, v in diagnostics(bag) if name == 'barrel_ros/plant'][-1]
+    assert int(final['rejected_nonfinite']) > 0
+    assert int(final['clamped']) > 0
+    assert int(final['watchdog_trips']) >= 1
+    status = [(lvl, msg) for name, lvl, msg, _ in diagnostics(bag) if name == 'barrel_ros/plant']
+    assert any(lvl == 2 and 'holding 0 V' in msg for lvl, msg in status)

@@ -1,0 +1,55 @@
+"""SIGINT and SIGTERM to the launch script stop every node and leave a finalised bag.
+
+SIGINT goes to the script's process group (what Ctrl-C in a terminal does), SIGTERM to the
+script alone (what ``kill PID`` or a supervisor does); either way the script must stop every
+node through its process group, exit 130/143, leave no process of the run behind, and leave a
+bag that rosbags reads.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+from pathlib import Path
+
+import pytest
+
+from barrel_ros.bag.reader import read_bag
+from barrel_ros.core import contract
+
+from .conftest import Processes, launch, processes_mentioning, wait_for
+
+
+@pytest.mark.parametrize(('sig', 'status', 'to_group'), [
+    (signal.SIGINT, 130, True),
+    (signal.SIGTERM, 143, False),
+])
+def test_signal_to_launch_script_stops_every_node_and_finalises_the_bag(
+        procs: Processes, tmp_path: Path, sig: signal.Signals, status: int,
+        to_group: bool) -> None:
+    bag = tmp_path / 'bag'
+    logs = Path(f'{bag}.logs')
+    proc = launch(procs, '--mode', 'realtime', '--duration', '120', '--bag', str(bag))
+
+    def running() -> bool:
+        plant_log = logs / 'plant.log'
+        return proc.poll() is not None or (
+            plant_log.is_file() and 'sample 0' in plant_log.read_text())
+
+    wait_for(running, 90, 'the plant to start the run')
+    assert proc.poll() is None, procs.output('launch')
+    nodes = processes_mentioning(str(logs))
+    assert len(nodes) >= 5  # the five nodes (and nothing else mentions this run's logs)
+    if to_group:
+        os.killpg(proc.pid, sig)
+    else:
+        os.kill(proc.pid, sig)
+    rc = proc.wait(timeout=90)
+    out = procs.output('launch')
+    assert rc == status, out
+    assert 'interrupted' in out
+    assert processes_mentioning(str(logs)) == []
+    assert (bag / 'metadata.yaml').is_file()
+    ros = read_bag(bag)
+    assert len(ros[contract.ENCODER.name]) > 0
+    assert len(ros[contract.RUN_CONFIG.name]) == 1
