@@ -142,9 +142,10 @@ def analyze_run_data(run: RunData, *, trajectory: str | None = None,
         exclude = float(params.get('blend_time', SINE_BLEND))
     t = run.time[ok]
     if t[-1] - t[0] <= exclude:
-        msg = (f'{run.path}: the run lasts {t[-1] - t[0]:.2f} s, not longer than the '
-               f'{exclude:.2f} s blend-in excluded from a {kind} analysis (use --blend)')
-        raise BagError(msg)
+        warnings.append(f'the run lasts {t[-1] - t[0]:.2f} s, not longer than the '
+                        f'{exclude:.2f} s blend-in of a {kind} run: the whole run is analysed, '
+                        'blend-in included (set --blend to choose)')
+        exclude = 0.0
     segments = run_segments(
         t, theta[ok], ref[ok, 0], None if u is None else u[ok], trajectory=kind,
         velocity_ref=ref[ok, 1], exclude_before=exclude,

@@ -44,7 +44,7 @@ def test_hil_launch_closes_the_loop_with_a_separate_rig_process(
     rc, out, rig = hil_run(procs, ros_env, bag, '2.0')
     assert rc == 0, out
     assert 'the rig is publishing' in out
-    assert 'max |e|' in out
+    assert 'whole_run' in out  # the tracking summary (analyze) was printed
     ros = read_bag(bag)
     assert len(ros.get(contract.GROUND_TRUTH.name, ())) == 0  # nothing emulator-only (HIL)
     ref = ros[contract.REFERENCE.name]

@@ -43,7 +43,7 @@ def test_lockstep_run_is_complete_aligned_tracks_and_equals_offline_loop(
                          '--duration', str(DURATION), '--bag', str(bag))
     assert rc == 0, out
     assert 'run complete' in out, out
-    assert 'max |e|' in out, out
+    assert 'whole_run' in out, out  # the tracking summary (analyze) was printed
     ros = read_bag(bag)
 
     cfg_texts = ros[contract.RUN_CONFIG.name].texts
