@@ -24,18 +24,22 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import struct
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
-from mcap.exceptions import McapError
-from mcap.records import Channel, Message, Schema
-from mcap.stream_reader import StreamReader
 
 from barrel_ros.bag.errors import BagError
-from barrel_ros.bag.reader import Bag, BagInfo, TopicSeries, locate_mcap, open_bag
+from barrel_ros.bag.reader import (
+    Bag,
+    BagInfo,
+    RawMessage,
+    TopicSeries,
+    iter_raw,
+    locate_mcap,
+    open_bag,
+)
 from barrel_ros.core import contract
 from barrel_ros.core.loop import RunConfig
 
@@ -466,23 +470,6 @@ def _timing(enc: TopicSeries, keep: IntArray, index: IntArray, stamp: IntArray,
                       source, latency.astype(np.float64), note)
 
 
-@dataclasses.dataclass(frozen=True)
-class RawMessage:
-    """One message of a bag as recorded.
-
-    Attributes:
-        topic: Topic name.
-        msgtype: Message type (``pkg/msg/Type``).
-        log_ns: Bag (receive) time [ns].
-        data: CDR bytes, as published.
-    """
-
-    topic: str
-    msgtype: str
-    log_ns: int
-    data: bytes
-
-
 def raw_messages(path: str | Path, topics: list[str]) -> Iterator[RawMessage]:
     """The raw messages of ``topics`` in file order, up to the last complete chunk.
 
@@ -494,25 +481,4 @@ def raw_messages(path: str | Path, topics: list[str]) -> Iterator[RawMessage]:
         BagError: If ``path`` is not a bag or not readable as MCAP at all.
     """
     mcap_path, _ = locate_mcap(path)
-    schemas: dict[int, Schema] = {}
-    channels: dict[int, Channel] = {}
-    wanted = set(topics)
-    count = 0
-    try:
-        with mcap_path.open('rb') as stream:
-            for record in StreamReader(stream).records:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record
-                elif isinstance(record, Channel):
-                    channels[record.id] = record
-                elif isinstance(record, Message):
-                    ch = channels.get(record.channel_id)
-                    if ch is None or ch.topic not in wanted:
-                        continue
-                    schema = schemas.get(ch.schema_id)
-                    count += 1
-                    yield RawMessage(ch.topic, schema.name if schema else '', record.log_time,
-                                     bytes(record.data))
-    except (McapError, struct.error, EOFError, ValueError) as err:
-        if count == 0 and not channels:
-            raise BagError(f'{mcap_path}: not readable as MCAP ({err})') from err
+    yield from iter_raw(mcap_path, set(topics))

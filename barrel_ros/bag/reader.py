@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import struct
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -145,6 +146,82 @@ def locate_mcap(path: str | Path) -> tuple[Path, Path | None]:
     return files[0], meta if meta.is_file() else None
 
 
+@dataclasses.dataclass(frozen=True)
+class RawMessage:
+    """One message of a bag as recorded.
+
+    Attributes:
+        topic: Topic name.
+        msgtype: Message type (``pkg/msg/Type``; empty if the channel has no schema).
+        log_ns: Bag (receive) time [ns].
+        data: CDR bytes, as published.
+        qos: The channel's offered QoS profiles (YAML text), if recorded.
+    """
+
+    topic: str
+    msgtype: str
+    log_ns: int
+    data: bytes
+    qos: str | None
+
+
+@dataclasses.dataclass
+class StreamState:
+    """How far :func:`iter_raw` got: filled in while iterating.
+
+    Attributes:
+        topics: Every channel's topic seen so far.
+        complete: Whether the file ended with a valid MCAP footer.
+        error: Why reading stopped early (``''`` if it did not).
+    """
+
+    topics: set[str] = dataclasses.field(default_factory=set)
+    complete: bool = False
+    error: str = ''
+
+
+def iter_raw(mcap_path: Path, topics: set[str] | None = None,
+             state: StreamState | None = None) -> Iterator[RawMessage]:
+    """The raw messages of an MCAP file in file order, up to the last complete chunk.
+
+    A file cut off mid-record ends the iteration (``state.error`` says why) instead of raising.
+
+    Args:
+        mcap_path: The MCAP file.
+        topics: Topics to yield (``None``: all).
+        state: Filled in with the channels seen and how the file ended.
+
+    Raises:
+        BagError: If the file is not readable as MCAP at all.
+    """
+    state = state if state is not None else StreamState()
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    count = 0
+    try:
+        with mcap_path.open('rb') as stream:
+            for record in StreamReader(stream).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                    state.topics.add(record.topic)
+                elif isinstance(record, Message):
+                    ch = channels.get(record.channel_id)
+                    if ch is None or (topics is not None and ch.topic not in topics):
+                        continue
+                    schema = schemas.get(ch.schema_id)
+                    count += 1
+                    yield RawMessage(ch.topic, schema.name if schema is not None else '',
+                                     record.log_time, bytes(record.data),
+                                     ch.metadata.get('offered_qos_profiles'))
+        state.complete = True
+    except (McapError, struct.error, EOFError, ValueError) as err:
+        if count == 0 and not channels:
+            raise BagError(f'{mcap_path}: not readable as MCAP ({err})') from err
+        state.error = type(err).__name__
+
+
 def _decode(msgtype: str, msg: Any) -> tuple[int, int, list[float], tuple[str, ...], str]:
     stamp, index, text = -1, -1, ''
     values: list[float] = []
@@ -185,55 +262,33 @@ def open_bag(path: str | Path, topics: list[str] | None = None) -> Bag:
     if meta is None:
         problems.append('no metadata.yaml: the bag was not finalised (recorder killed?); '
                         'read from the MCAP file directly')
-    schemas: dict[int, Schema] = {}
-    channels: dict[int, Channel] = {}
-    data: dict[int, _Rows] = {}
+    state = StreamState()
+    data: dict[str, _Rows] = {}
     undecodable: set[str] = set()
-    complete = False
     count = 0
-    try:
-        with mcap_path.open('rb') as stream:
-            for record in StreamReader(stream).records:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record
-                elif isinstance(record, Channel):
-                    channels[record.id] = record
-                elif isinstance(record, Message):
-                    count += _take(record, schemas, channels, data, topics, undecodable)
-            complete = True
-    except (McapError, struct.error, EOFError, ValueError) as err:
-        if count == 0 and not channels:
-            raise BagError(f'{mcap_path}: not readable as MCAP ({err})') from err
-        problems.append(f'truncated: the MCAP file ends mid-record ({type(err).__name__}); '
+    for raw in iter_raw(mcap_path, None if topics is None else set(topics), state):
+        try:
+            msg = TYPESTORE.deserialize_cdr(raw.data, raw.msgtype)
+        except (KeyError, TypesysError, SerdeError, ValueError, struct.error):
+            undecodable.add(f'{raw.topic} ({raw.msgtype or "no schema"})')
+            continue
+        rows = data.get(raw.topic)
+        if rows is None:
+            rows = data[raw.topic] = _Rows(raw.msgtype, raw.qos)
+        stamp, index, values, names, text = _decode(raw.msgtype, msg)
+        rows.rows.append((raw.log_ns, stamp, index, values, text))
+        if not rows.names:
+            rows.names = names
+        count += 1
+    if state.error:
+        problems.append(f'truncated: the MCAP file ends mid-record ({state.error}); '
                         f'read {count} messages up to the last complete chunk')
     if undecodable:
         problems.append(f'not decoded (unknown message types): {sorted(undecodable)}')
-    series = {ch.topic: _series(ch.topic, data[cid]) for cid, ch in channels.items()
-              if cid in data}
-    info = BagInfo(Path(path), mcap_path, meta is not None, complete, count, tuple(problems))
+    series = {topic: _series(topic, rows) for topic, rows in data.items()}
+    info = BagInfo(Path(path), mcap_path, meta is not None, state.complete, count,
+                   tuple(problems))
     return Bag(series, info)
-
-
-def _take(record: Message, schemas: dict[int, Schema], channels: dict[int, Channel],
-          data: dict[int, _Rows], topics: list[str] | None, undecodable: set[str]) -> int:
-    channel = channels.get(record.channel_id)
-    if channel is None or (topics is not None and channel.topic not in topics):
-        return 0
-    schema = schemas.get(channel.schema_id)
-    msgtype = schema.name if schema is not None else ''
-    try:
-        msg = TYPESTORE.deserialize_cdr(record.data, msgtype)
-    except (KeyError, TypesysError, SerdeError, ValueError, struct.error):
-        undecodable.add(f'{channel.topic} ({msgtype or "no schema"})')
-        return 0
-    rows = data.get(channel.id)
-    if rows is None:
-        rows = data[channel.id] = _Rows(msgtype, channel.metadata.get('offered_qos_profiles'))
-    stamp, index, values, names, text = _decode(msgtype, msg)
-    rows.rows.append((record.log_time, stamp, index, values, text))
-    if not rows.names:
-        rows.names = names
-    return 1
 
 
 def _series(topic: str, rows: _Rows) -> TopicSeries:

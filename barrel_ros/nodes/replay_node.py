@@ -37,8 +37,9 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64, String
 
-from barrel_ros.bag.dataset import RawMessage, raw_messages
+from barrel_ros.bag.dataset import raw_messages
 from barrel_ros.bag.errors import BagError
+from barrel_ros.bag.reader import RawMessage
 from barrel_ros.core import contract
 from barrel_ros.nodes import conversions as cv
 from barrel_ros.nodes import runtime
