@@ -233,7 +233,7 @@ def metric_rows(a: Analysis) -> list[list[str]]:
 
 
 def _observer_rows(obs: ObserverAccuracy) -> list[list[str]]:
-    scale = {'rad': (_DEG, '°'), 'rad/s': (_DEG, '°/s'), 'rad/s^2': (1.0, 'rad/s²')}
+    scale = {'rad': (_DEG, '°'), 'rad/s': (_DEG, '°/s'), 'rad/s^2': (_DEG, '°/s²')}
     rows = []
     for c in obs.channels:
         k, unit = scale.get(c.unit, (1.0, c.unit))
