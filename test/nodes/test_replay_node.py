@@ -6,11 +6,13 @@ import json
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
+from barrel_ros.bag.reader import read_bag
 from barrel_ros.core import contract
 from test.bag.synthetic import Run, ptp_run, write_bag
-from test.nodes.conftest import PYTHON, Processes
+from test.nodes.conftest import PYTHON, ROOT, Processes, exe
 
 SAMPLES = 150
 SENSORS = [contract.ENCODER.name, contract.PRESSURE_A.name, contract.PRESSURE_B.name]
@@ -86,3 +88,33 @@ def test_missing_bag_is_a_startup_error(procs: Processes, tmp_path: Path) -> Non
     node = procs.node('replay', f'bag:={tmp_path / "nope"}')
     assert node.wait(timeout=60) == 2
     assert 'no such bag' in procs.output('replay')
+
+
+def test_replaying_a_reference_bag_into_the_real_nodes_reproduces_its_commands(
+        procs: Processes, tmp_path: Path) -> None:
+    """The purpose of replay: re-run the observer and controller on recorded data.
+
+    The sine/SMC reference bag's sensors, reference and run config are replayed in lockstep
+    into the real observer and controller nodes, and the real recorder records the result: the
+    estimate, the controller state and the valve commands equal the recorded ones bit for bit.
+    """
+    reference = ROOT / 'bags' / 'reference' / 'sine_smc'
+    run_yaml = tmp_path / 'run.yaml'
+    run_yaml.write_text(
+        '/**:\n  ros__parameters:\n    mode: lockstep\n    use_sim_time: true\n'
+        '    suite_nodes: [observer, controller, recorder]\n'
+        f'recorder:\n  ros__parameters:\n    bag: {tmp_path / "rerun"}\n')
+    files = ['--params-file', str(ROOT / 'config' / 'suite.yaml'), '--params-file', str(run_yaml)]
+    nodes = {name: procs.start([str(exe(name)), '--ros-args', '-r', f'__node:={name}', *files],
+                               name) for name in ('recorder', 'observer', 'controller')}
+    replay = procs.node('replay', f'bag:={reference}', 'mode:=lockstep',
+                        'include_reference:=true', 'include_run_config:=true',
+                        'publish_clock:=true', 'wait_for_subscribers:=30.0')
+    assert replay.wait(timeout=120) == 0, procs.output('replay')
+    for name in ('controller', 'observer', 'recorder'):
+        assert procs.stop(nodes[name]) == 0, procs.output(name)
+    recorded, rerun = read_bag(reference), read_bag(tmp_path / 'rerun')
+    for topic in (contract.ESTIMATE, contract.CONTROLLER_STATE, contract.VALVE_COMMAND):
+        a, b = recorded[topic.name].values, rerun[topic.name].values
+        assert a.shape == b.shape, topic.name
+        assert np.array_equal(a, b, equal_nan=True), topic.name
