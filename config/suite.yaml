@@ -107,8 +107,9 @@ trajectory:
 
 recorder:
   ros__parameters:
-    # Bag directory to create (scripts/barrel_launch sets it)
-    bag: ''
+    # bag: the bag directory to create, required, set per run (scripts/barrel_launch writes
+    # it into its run YAML). It is not given here: a parameter file overrides a later
+    # `-p bag:=...` on the command line, so an empty value here would hide it.
     # Close the pending MCAP chunk this often (wall clock) [0.05, 60] s
     flush_period: 1.0
     # On stop: keep recording until no sample or command arrived for this long [0.01, 10] s
