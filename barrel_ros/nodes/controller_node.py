@@ -57,7 +57,7 @@ rig_params, safety.stale_periods, safety.recovery_samples, safety.soft_min_angle
 safety.soft_max_angle."""
 
 BUFFER = 64
-_ENC, _PA, _PB, _REF, _EST = range(5)
+_ENC, _PA, _PB, _REF, _EST, _VERDICT = range(6)
 
 
 class ControllerNode(runtime.SuiteNode):
@@ -92,9 +92,8 @@ class ControllerNode(runtime.SuiteNode):
         self.faulted = False
         self.valid_run = 0
         self.ran = False
-        self._slots: dict[int, list[object]] = {}
-        self._sensors_checked: dict[int, str] = {}
-        self._done = -1
+        # the five inputs of a sample, plus the verdict of its sensor check
+        self._slots = runtime.SampleSlots(6, BUFFER)
         self.commands = 0
         self.zero_commands = 0
         self.soft_limited = 0
@@ -130,7 +129,8 @@ class ControllerNode(runtime.SuiteNode):
             'controller': self.common.controller, 'preset': self.preset.name,
             'commands': str(self.commands), 'zero_commands': str(self.zero_commands),
             'faults': str(self.faults), 'soft_limited': str(self.soft_limited),
-            'invalid_samples': str(self.guard.invalid_samples), 'last_sample': str(self._done)}
+            'invalid_samples': str(self.guard.invalid_samples),
+            'last_sample': str(self._slots.done)}
 
     # ------------------------------------------------------------------ inputs
     def _slot_callback(self, slot: int) -> Callable[[JointState | FluidPressure], None]:
@@ -140,39 +140,25 @@ class ControllerNode(runtime.SuiteNode):
 
     def _take(self, msg: JointState | FluidPressure, slot: int) -> None:
         k = cv.index_of(msg.header)
-        if k <= self._done:
-            return
-        entry = self._slots.get(k)
+        entry = self._slots.put(k, slot, msg)
         if entry is None:
-            if len(self._slots) >= BUFFER:
-                oldest = min(self._slots)
-                del self._slots[oldest]
-                self._sensors_checked.pop(oldest, None)
-            entry = self._slots[k] = [None] * 5
-        entry[slot] = msg
+            return
         self.running = True
         if entry[_ENC] is None or entry[_PA] is None or entry[_PB] is None:
             return
-        verdict = self._sensors_checked.get(k)
-        if verdict is None:
+        if entry[_VERDICT] is None:
             verdict = self._check_sensors(k, entry)
-            self._sensors_checked[k] = verdict
+            entry[_VERDICT] = verdict
             if verdict == Verdict.INVALID or self.faulted:
-                self._close(k)
+                self._slots.close(k)
                 enc = entry[_ENC]
                 assert isinstance(enc, JointState)
                 self._publish_zero(enc)
                 return
         if entry[_REF] is None or (self.need_estimate and entry[_EST] is None):
             return
-        self._close(k)
+        self._slots.close(k)
         self._control(entry)
-
-    def _close(self, k: int) -> None:
-        self._done = k
-        for i in [i for i in self._slots if i <= k]:
-            del self._slots[i]
-            self._sensors_checked.pop(i, None)
 
     def _check_sensors(self, k: int, entry: list[object]) -> str:
         enc, pa, pb = entry[_ENC], entry[_PA], entry[_PB]
@@ -190,7 +176,7 @@ class ControllerNode(runtime.SuiteNode):
             if self.ran and not self.faulted:
                 # a gap in the stream that the timer did not see (index jump)
                 self._fault(f'sample {k}: the stream jumped from sample '
-                            f'{self._done}: 0 V, re-initialising')
+                            f'{self._slots.done}: 0 V, re-initialising')
             self.valid_run = 1
         else:
             self.valid_run += 1
@@ -219,7 +205,7 @@ class ControllerNode(runtime.SuiteNode):
         if self.guard.is_stale(time.monotonic()):
             if not self.faulted:
                 self._fault(f'no sensor sample for {self.safety.stale_periods} periods '
-                            f'(last: sample {self._done}): 0 V')
+                            f'(last: sample {self._slots.done}): 0 V')
             self._cmd.data = 0.0
             self.pub_cmd.publish(self._cmd)
             self.zero_commands += 1
@@ -234,7 +220,7 @@ class ControllerNode(runtime.SuiteNode):
         self.zero_commands += 1
 
     def _control(self, entry: list[object]) -> None:
-        enc, pa, pb, ref_msg, est_msg = entry
+        enc, pa, pb, ref_msg, est_msg = entry[:_VERDICT]
         assert isinstance(enc, JointState)
         assert isinstance(pa, FluidPressure)
         assert isinstance(pb, FluidPressure)

@@ -55,8 +55,7 @@ class ObserverNode(runtime.SuiteNode):
         self.lockstep = c.mode == 'lockstep'
         self.guard = StreamGuard(guard.stale_periods, c.sample_period)
         self.atm = c.atmospheric
-        self._slots: dict[int, list[object]] = {}
-        self._done = -1
+        self._slots = runtime.SampleSlots(3, BUFFER)
         self.estimates = 0
         self.restarts = 0
         self._est = cv.named_vector(contract.ESTIMATE)
@@ -79,7 +78,7 @@ class ObserverNode(runtime.SuiteNode):
             self.diag.level, self.diag.message = ERROR, 'sensor stream is stale'
         self.diag.values = {'estimates': str(self.estimates), 'restarts': str(self.restarts),
                             'invalid_samples': str(self.guard.invalid_samples),
-                            'last_sample': str(self._done)}
+                            'last_sample': str(self._slots.done)}
 
     def _now(self, msg: JointState | FluidPressure | None) -> float:
         # Lockstep: the sample's own time (deterministic); real time: the steady clock.
@@ -94,21 +93,13 @@ class ObserverNode(runtime.SuiteNode):
 
     def _take(self, msg: JointState | FluidPressure, slot: int) -> None:
         k = cv.index_of(msg.header)
-        if k <= self._done:
-            return
-        entry = self._slots.get(k)
+        entry = self._slots.put(k, slot, msg)
         if entry is None:
-            if len(self._slots) >= BUFFER:
-                del self._slots[min(self._slots)]
-            entry = self._slots[k] = [None, None, None]
-        entry[slot] = msg
+            return
         self.running = True
         if entry[0] is None or entry[1] is None or entry[2] is None:
             return
-        del self._slots[k]
-        for old in [i for i in self._slots if i < k]:
-            del self._slots[old]
-        self._done = k
+        self._slots.close(k)
         enc, pa, pb = entry
         assert isinstance(enc, JointState)
         assert isinstance(pa, FluidPressure)

@@ -599,3 +599,41 @@ def publisher_qos(topic: contract.Topic, lockstep: bool) -> Any:
     return qos_profile(topic.qos, depth=max(topic.qos.depth, LOCKSTEP_DEPTH)
                        if lockstep and (topic.per_sample or topic is contract.VALVE_COMMAND)
                        else None)
+
+
+class SampleSlots:
+    """The messages of one sample from several topics, joined by sample index.
+
+    Messages of sample k (``header.frame_id``) are collected in ``width`` slots until the node
+    closes k; messages of samples already closed are ignored, and at most ``buffer``
+    incomplete samples are kept (the oldest is dropped first), so a lost message cannot grow
+    the table.
+
+    Args:
+        width: Slots per sample.
+        buffer: Most incomplete samples kept.
+    """
+
+    def __init__(self, width: int, buffer: int = 64) -> None:
+        self.width = width
+        self.buffer = buffer
+        self.pending: dict[int, list[object]] = {}
+        self.done = -1
+
+    def put(self, k: int, slot: int, value: object) -> list[object] | None:
+        """Store ``value`` in ``slot`` of sample ``k``; its slots, or ``None`` if k is closed."""
+        if k <= self.done:
+            return None
+        entry = self.pending.get(k)
+        if entry is None:
+            if len(self.pending) >= self.buffer:
+                del self.pending[min(self.pending)]
+            entry = self.pending[k] = [None] * self.width
+        entry[slot] = value
+        return entry
+
+    def close(self, k: int) -> None:
+        """Sample ``k`` is handled: forget it and every older sample."""
+        self.done = k
+        for i in [i for i in self.pending if i <= k]:
+            del self.pending[i]
