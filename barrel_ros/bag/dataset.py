@@ -14,8 +14,9 @@ says, in one sentence, what is missing for tracking metrics and what can still b
 **Loop timing** comes from the recorder's receive times (the bag's log time) where the bag has
 them: the latency proxy is log time of controller state k − log time of encoder k (or, when the
 recorder wrote sample stamps as log times, the bare valve command's receive time − stamp of its
-sample). Offline and lockstep bags carry the sample stamps as log times; then no latency is
-reported. Missed samples are gaps in the encoder indices plus samples without a command.
+sample, which in real time is the plant's clock at publication). Offline and lockstep bags
+are stamped k·Ts exactly and their commands carry no receive times: no latency is reported.
+Missed samples are gaps in the encoder indices plus samples without a command.
 
 :func:`raw_messages` yields the raw CDR bytes of chosen topics in log-time order (for replay).
 """
@@ -449,6 +450,9 @@ def _timing(enc: TopicSeries, keep: IntArray, index: IntArray, stamp: IntArray,
     state = series.get(contract.CONTROLLER_STATE.name)
     cmd = series.get(contract.VALVE_COMMAND.name)
     received = not np.array_equal(enc_log, enc.stamp_ns[keep])
+    # offline and lockstep stamps are exactly k·Ts; real-time stamps are the plant's clock
+    synthetic = n >= 2 and bool(np.array_equal(stamp, index * round(float(np.median(
+        np.diff(stamp) / np.maximum(np.diff(index), 1))))))
     if state is not None and (state.index >= 0).all() and received:
         pos = np.searchsorted(index, state.index)
         ok = pos < n
@@ -456,7 +460,7 @@ def _timing(enc: TopicSeries, keep: IntArray, index: IntArray, stamp: IntArray,
         latency = (state.log_ns[ok] - enc_log[pos[ok]]) / 1e6
         source = (f'receive time of {contract.CONTROLLER_STATE.name} k − receive time of '
                   f'{contract.ENCODER.name} k')
-    elif cmd is not None and (stamp >= 0).all() and received:
+    elif cmd is not None and (stamp >= 0).all() and not synthetic:
         m = min(n, len(cmd))
         lat = (cmd.log_ns[:m] - stamp[:m]) / 1e6
         if np.any(lat != 0.0):

@@ -29,8 +29,6 @@ import time
 import warnings
 from collections.abc import Callable
 
-from rclpy.clock import Clock
-from rclpy.clock_type import ClockType
 from rclpy.duration import Duration
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64
@@ -45,7 +43,7 @@ from barrel_ros.core.control.trajectory import Reference
 from barrel_ros.core.errors import SignalError
 from barrel_ros.core.loop import nominal_plant
 from barrel_ros.nodes import conversions as cv
-from barrel_ros.nodes import runtime
+from barrel_ros.nodes import runtime, wire
 from barrel_ros.nodes.runtime import ERROR, OK, WARN
 
 USAGE = """usage: controller [--ros-args --params-file FILE -p name:=value ...]
@@ -57,6 +55,8 @@ rig_params, safety.stale_periods, safety.recovery_samples, safety.soft_min_angle
 safety.soft_max_angle."""
 
 BUFFER = 64
+#: A decoded input message.
+Fields = wire.JointStateFields | wire.FluidPressureFields
 _ENC, _PA, _PB, _REF, _EST, _VERDICT = range(6)
 
 
@@ -98,8 +98,8 @@ class ControllerNode(runtime.SuiteNode):
         self.zero_commands = 0
         self.soft_limited = 0
         self.faults = 0
-        self._cmd = Float64()
-        self._state = cv.named_vector(contract.CONTROLLER_STATE)
+        self._zero = wire.encode_float64(0.0)
+        self._state = wire.NamedVectorEncoder(contract.CONTROLLER_STATE.field_names)
         self.pub_cmd = self.create_publisher(
             Float64, contract.VALVE_COMMAND.name,
             runtime.publisher_qos(contract.VALVE_COMMAND, self.lockstep))
@@ -107,20 +107,19 @@ class ControllerNode(runtime.SuiteNode):
             JointState, contract.CONTROLLER_STATE.name,
             runtime.publisher_qos(contract.CONTROLLER_STATE, self.lockstep))
         subs = []
-        for topic, slot, mtype in ((contract.ENCODER, _ENC, JointState),
-                                   (contract.PRESSURE_A, _PA, FluidPressure),
-                                   (contract.PRESSURE_B, _PB, FluidPressure),
-                                   (contract.REFERENCE, _REF, JointState),
-                                   (contract.ESTIMATE, _EST, JointState)):
+        for topic, slot, mtype, decode in (
+                (contract.ENCODER, _ENC, JointState, cv.decode_joint_state),
+                (contract.PRESSURE_A, _PA, FluidPressure, cv.decode_fluid_pressure),
+                (contract.PRESSURE_B, _PB, FluidPressure, cv.decode_fluid_pressure),
+                (contract.REFERENCE, _REF, JointState, cv.decode_joint_state),
+                (contract.ESTIMATE, _EST, JointState, cv.decode_joint_state)):
             subs.append((topic, self.create_subscription(
-                mtype, topic.name, self._slot_callback(slot), runtime.sample_qos(topic))))
+                mtype, topic.name, self._slot_callback(slot, decode), runtime.sample_qos(topic),
+                raw=True)))
         self.diag = runtime.Diagnostics(self, 'barrel_ros/controller')
         self.setup_links(self.diag, [(contract.VALVE_COMMAND, self.pub_cmd),
                                      (contract.CONTROLLER_STATE, self.pub_state)], subs)
         self.diag.refresh = self._refresh
-        if not self.lockstep:
-            self.create_timer(c.sample_period, self._check_stale,
-                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.diag.set(OK, f'{c.controller}/{preset.name}: waiting for samples',
                       publish_now=True)
 
@@ -133,13 +132,19 @@ class ControllerNode(runtime.SuiteNode):
             'last_sample': str(self._slots.done)}
 
     # ------------------------------------------------------------------ inputs
-    def _slot_callback(self, slot: int) -> Callable[[JointState | FluidPressure], None]:
-        def callback(msg: JointState | FluidPressure) -> None:
+    def _slot_callback(self, slot: int,
+                       decode: Callable[[bytes], Fields]) -> Callable[[bytes], None]:
+        def callback(data: bytes) -> None:
+            try:
+                msg = decode(data)
+            except wire.WireError as err:
+                self.diag.set(WARN, f'malformed message on input {slot} ({err}): dropped')
+                return
             self._take(msg, slot)
         return callback
 
-    def _take(self, msg: JointState | FluidPressure, slot: int) -> None:
-        k = cv.index_of(msg.header)
+    def _take(self, msg: Fields, slot: int) -> None:
+        k = cv.index_of_text(msg.frame_id)
         entry = self._slots.put(k, slot, msg)
         if entry is None:
             return
@@ -152,7 +157,7 @@ class ControllerNode(runtime.SuiteNode):
             if verdict == Verdict.INVALID or self.faulted:
                 self._slots.close(k)
                 enc = entry[_ENC]
-                assert isinstance(enc, JointState)
+                assert isinstance(enc, wire.JointStateFields)
                 self._publish_zero(enc)
                 return
         if entry[_REF] is None or (self.need_estimate and entry[_EST] is None):
@@ -162,13 +167,14 @@ class ControllerNode(runtime.SuiteNode):
 
     def _check_sensors(self, k: int, entry: list[object]) -> str:
         enc, pa, pb = entry[_ENC], entry[_PA], entry[_PB]
-        assert isinstance(enc, JointState)
-        assert isinstance(pa, FluidPressure)
-        assert isinstance(pb, FluidPressure)
-        y = float(enc.position[0]) if len(enc.position) else math.nan
-        now = cv.stamp_of(enc.header) * 1e-9 if self.lockstep else time.monotonic()
-        verdict = self.guard.sample(k, now, y, float(pa.fluid_pressure),
-                                    float(pb.fluid_pressure))
+        assert isinstance(enc, wire.JointStateFields)
+        assert isinstance(pa, wire.FluidPressureFields)
+        assert isinstance(pb, wire.FluidPressureFields)
+        y = enc.position[0] if enc.position else math.nan
+        now = enc.stamp_ns * 1e-9 if self.lockstep else time.monotonic()
+        verdict = self.guard.sample(k, now, y, pa.fluid_pressure, pb.fluid_pressure)
+        if not self.lockstep:
+            self._arm_stale_check(now)
         if verdict == Verdict.INVALID:
             self._fault(f'sample {k}: non-finite encoder/pressure (y={y}, '
                         f'pa={pa.fluid_pressure}, pb={pb.fluid_pressure}): 0 V')
@@ -199,52 +205,61 @@ class ControllerNode(runtime.SuiteNode):
         self.law.reset()
         self.diag.set(ERROR, message)
 
-    def _check_stale(self) -> None:
-        if not self.ran:
+    def _arm_stale_check(self, arrival: float) -> None:
+        # Real time: the spin loop calls on_deadline when this sample is the last for
+        # stale_periods periods; a sample arriving before then moves the deadline on.
+        first = self.deadline is None
+        self.deadline = arrival + self.guard.stale_after
+        if first:
+            self.wake_loop()
+
+    def on_deadline(self, now: float) -> None:
+        """Real time: no sample for ``stale_periods`` periods → 0 V, then 0 V every period."""
+        if not self.guard.is_stale(now):
+            last = self.guard.last_arrival
+            self.deadline = None if last is None else last + self.guard.stale_after
             return
-        if self.guard.is_stale(time.monotonic()):
-            if not self.faulted:
-                self._fault(f'no sensor sample for {self.safety.stale_periods} periods '
-                            f'(last: sample {self._slots.done}): 0 V')
-            self._cmd.data = 0.0
-            self.pub_cmd.publish(self._cmd)
+        if self.ran and not self.faulted:
+            self._fault(f'no sensor sample for {self.safety.stale_periods} periods '
+                        f'(last: sample {self._slots.done}): 0 V')
+        self.deadline = now + self.common.sample_period
+        if self.faulted:
+            self.pub_cmd.publish(self._zero)
             self.zero_commands += 1
 
     # ------------------------------------------------------------------ outputs
-    def _publish_zero(self, enc: JointState) -> None:
-        self._cmd.data = 0.0
-        self.pub_cmd.publish(self._cmd)
-        cv.copy_alignment(self._state.header, enc.header)
-        cv.fill_vector(self._state, (0.0, math.nan, self.law.integral, 0.0))
-        self.pub_state.publish(self._state)
+    def _publish_zero(self, enc: wire.JointStateFields) -> None:
+        self.pub_cmd.publish(self._zero)
+        self.pub_state.publish(self._state.encode(enc.stamp_ns, enc.frame_id, (
+            0.0, math.nan, self.law.integral, 0.0)))
         self.zero_commands += 1
 
     def _control(self, entry: list[object]) -> None:
         enc, pa, pb, ref_msg, est_msg = entry[:_VERDICT]
-        assert isinstance(enc, JointState)
-        assert isinstance(pa, FluidPressure)
-        assert isinstance(pb, FluidPressure)
-        assert isinstance(ref_msg, JointState)
-        r = cv.vector_values(ref_msg, 4)
-        y = float(enc.position[0])
-        p1 = cv.gauge(float(pa.fluid_pressure), self.atm)
-        p2 = cv.gauge(float(pb.fluid_pressure), self.atm)
+        assert isinstance(enc, wire.JointStateFields)
+        assert isinstance(pa, wire.FluidPressureFields)
+        assert isinstance(pb, wire.FluidPressureFields)
+        assert isinstance(ref_msg, wire.JointStateFields)
+        r = ref_msg.position
+        y = enc.position[0]
+        p1 = cv.gauge(pa.fluid_pressure, self.atm)
+        p2 = cv.gauge(pb.fluid_pressure, self.atm)
         try:
-            if r is None:
+            if len(r) < 4:
                 raise SignalError('reference message has fewer than 4 entries')
-            ref = Reference(*r)
+            ref = Reference(r[0], r[1], r[2], r[3])
             out: ControlOutput
             if isinstance(self.law, SlidingModeController):
-                assert isinstance(est_msg, JointState)
-                e = cv.vector_values(est_msg, 4)
-                if e is None:
+                assert isinstance(est_msg, wire.JointStateFields)
+                e = est_msg.position
+                if len(e) < 4:
                     raise SignalError('estimate message has fewer than 4 entries')
                 est = Estimate(e[0], e[1], e[2], e[3], e[2] - e[3], False)
                 out = self.law.update(ref, est, p1, p2)
             else:
                 out = self.law.update(ref, y)
         except SignalError as err:
-            self._fault(f'sample {cv.index_of(enc.header)}: {err}: 0 V')
+            self._fault(f'sample {enc.frame_id}: {err}: 0 V')
             self._publish_zero(enc)
             return
         u, limited = soft_limit(out.u, y, self.safety.soft_min_angle, self.safety.soft_max_angle)
@@ -256,11 +271,9 @@ class ControllerNode(runtime.SuiteNode):
                                 f'{out.u:.3f} V replaced by 0 V')
         elif self.diag.level != OK:
             self.diag.set(OK, 'running')
-        self._cmd.data = u
-        self.pub_cmd.publish(self._cmd)
-        cv.copy_alignment(self._state.header, enc.header)
-        cv.fill_vector(self._state, (u, out.s, self.law.integral, 1.0 if out.saturated else 0.0))
-        self.pub_state.publish(self._state)
+        self.pub_cmd.publish(wire.encode_float64(u))
+        self.pub_state.publish(self._state.encode(enc.stamp_ns, enc.frame_id, (
+            u, out.s, self.law.integral, 1.0 if out.saturated else 0.0)))
         self.commands += 1
         if not self.ran:
             self.ran = True
@@ -269,8 +282,7 @@ class ControllerNode(runtime.SuiteNode):
     def on_shutdown(self) -> None:
         """Real time: leave the valve at 0 V (a real rig keeps the last command)."""
         if not self.lockstep:
-            self._cmd.data = 0.0
-            self.pub_cmd.publish(self._cmd)
+            self.pub_cmd.publish(self._zero)
             self.pub_cmd.wait_for_all_acked(Duration(seconds=0.5))
         self.diag.publish()
 

@@ -10,15 +10,16 @@ nodes see the very numbers the offline loop does.
 
 from __future__ import annotations
 
-import struct
 from collections.abc import Sequence
 
 from builtin_interfaces.msg import Time
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import FluidPressure, JointState
-from std_msgs.msg import Header
+from std_msgs.msg import Float64, Header
 
 from barrel_ros.core import contract
+from barrel_ros.nodes import wire
 
 _NS = contract.NS
 
@@ -100,18 +101,59 @@ def gauge(absolute_pa: float, atmospheric: float) -> float:
     return absolute_pa - atmospheric
 
 
-_STAMP = struct.Struct('<iI')
-_STAMP_BE = struct.Struct('>iI')
-
-
 def raw_stamp_ns(data: bytes) -> int | None:
     """Header stamp [ns] of CDR bytes of a message whose first field is a ``std_msgs/Header``.
 
     The recorder uses it as the bag timestamp of per-sample messages, so that bags from lockstep
-    runs are identical whatever the receive timing (``None`` if the bytes are too short).
+    runs are identical whatever the receive timing (``None`` if the bytes are too short or in
+    an encoding other than XCDR1).
     """
-    if len(data) < 12:
-        return None
-    codec = _STAMP if data[1] & 1 else _STAMP_BE
-    sec, nsec = codec.unpack_from(data, 4)
-    return int(sec) * _NS + int(nsec)
+    return wire.stamp_ns(data)
+
+
+def index_of_text(frame_id: str) -> int:
+    """Sample index from a ``frame_id`` (−1 if it is not a decimal number)."""
+    return int(frame_id) if frame_id.isdigit() else -1
+
+
+# ---------------------------------------------------------------------------- raw messages
+# The per-sample hot path: subscriptions deliver CDR bytes (raw=True), publishers take bytes.
+# barrel_ros.nodes.wire decodes XCDR1; anything else goes through rclpy's deserializer.
+def decode_joint_state(data: bytes) -> wire.JointStateFields:
+    """The fields of a raw ``sensor_msgs/JointState``.
+
+    Raises:
+        wire.WireError: If the bytes are malformed.
+    """
+    try:
+        return wire.decode_joint_state(data)
+    except wire.UnsupportedEncodingError:
+        msg = deserialize_message(data, JointState)
+        return wire.JointStateFields(stamp_of(msg.header), msg.header.frame_id, tuple(msg.name),
+                                     tuple(msg.position), tuple(msg.velocity), tuple(msg.effort))
+
+
+def decode_fluid_pressure(data: bytes) -> wire.FluidPressureFields:
+    """The fields of a raw ``sensor_msgs/FluidPressure``.
+
+    Raises:
+        wire.WireError: If the bytes are malformed.
+    """
+    try:
+        return wire.decode_fluid_pressure(data)
+    except wire.UnsupportedEncodingError:
+        msg = deserialize_message(data, FluidPressure)
+        return wire.FluidPressureFields(stamp_of(msg.header), msg.header.frame_id,
+                                        float(msg.fluid_pressure), float(msg.variance))
+
+
+def decode_float64(data: bytes) -> float:
+    """The value of a raw ``std_msgs/Float64``.
+
+    Raises:
+        wire.WireError: If the bytes are malformed.
+    """
+    try:
+        return wire.decode_float64(data)
+    except wire.UnsupportedEncodingError:
+        return float(deserialize_message(data, Float64).data)

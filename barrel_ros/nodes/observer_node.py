@@ -25,7 +25,7 @@ from barrel_ros.core.control.presets import load_preset
 from barrel_ros.core.control.safety import GuardParams, StreamGuard, Verdict
 from barrel_ros.core.loop import nominal_plant
 from barrel_ros.nodes import conversions as cv
-from barrel_ros.nodes import runtime
+from barrel_ros.nodes import runtime, wire
 from barrel_ros.nodes.runtime import ERROR, OK, WARN
 
 USAGE = """usage: observer [--ros-args --params-file FILE -p name:=value ...]
@@ -34,6 +34,8 @@ Extended state observer node. Subscribes to /barrel/encoder, /barrel/pressure_a,
 /barrel/pressure_b; publishes /barrel/estimate (per sample, same stamp and frame_id) and
 /diagnostics. Parameters: preset, rig_params, mode, safety.stale_periods."""
 
+#: A decoded sensor message.
+Fields = wire.JointStateFields | wire.FluidPressureFields
 #: Samples kept while waiting for the rest of a sample's messages.
 BUFFER = 64
 
@@ -58,15 +60,17 @@ class ObserverNode(runtime.SuiteNode):
         self._slots = runtime.SampleSlots(3, BUFFER)
         self.estimates = 0
         self.restarts = 0
-        self._est = cv.named_vector(contract.ESTIMATE)
+        self._est = wire.NamedVectorEncoder(contract.ESTIMATE.field_names)
         self.pub = self.create_publisher(
             JointState, contract.ESTIMATE.name,
             runtime.publisher_qos(contract.ESTIMATE, c.mode == 'lockstep'))
+        inputs: tuple[tuple[contract.Topic, type, Callable[[bytes], Fields]], ...] = (
+            (contract.ENCODER, JointState, cv.decode_joint_state),
+            (contract.PRESSURE_A, FluidPressure, cv.decode_fluid_pressure),
+            (contract.PRESSURE_B, FluidPressure, cv.decode_fluid_pressure))
         subs = [(topic, self.create_subscription(
-            mtype, topic.name, self._slot_callback(slot), runtime.sample_qos(topic)))
-            for slot, (topic, mtype) in enumerate(((contract.ENCODER, JointState),
-                                                   (contract.PRESSURE_A, FluidPressure),
-                                                   (contract.PRESSURE_B, FluidPressure)))]
+            mtype, topic.name, self._slot_callback(slot, decode), runtime.sample_qos(topic),
+            raw=True)) for slot, (topic, mtype, decode) in enumerate(inputs)]
         self.diag = runtime.Diagnostics(self, 'barrel_ros/observer')
         self.setup_links(self.diag, [(contract.ESTIMATE, self.pub)], subs)
         self.diag.refresh = self._refresh
@@ -80,19 +84,25 @@ class ObserverNode(runtime.SuiteNode):
                             'invalid_samples': str(self.guard.invalid_samples),
                             'last_sample': str(self._slots.done)}
 
-    def _now(self, msg: JointState | FluidPressure | None) -> float:
+    def _now(self, msg: wire.JointStateFields | None) -> float:
         # Lockstep: the sample's own time (deterministic); real time: the steady clock.
         if self.lockstep and msg is not None:
-            return cv.stamp_of(msg.header) * 1e-9
+            return msg.stamp_ns * 1e-9
         return time.monotonic()
 
-    def _slot_callback(self, slot: int) -> Callable[[JointState | FluidPressure], None]:
-        def callback(msg: JointState | FluidPressure) -> None:
+    def _slot_callback(self, slot: int,
+                       decode: Callable[[bytes], Fields]) -> Callable[[bytes], None]:
+        def callback(data: bytes) -> None:
+            try:
+                msg = decode(data)
+            except wire.WireError as err:
+                self.diag.set(WARN, f'malformed message on slot {slot} ({err}): dropped')
+                return
             self._take(msg, slot)
         return callback
 
-    def _take(self, msg: JointState | FluidPressure, slot: int) -> None:
-        k = cv.index_of(msg.header)
+    def _take(self, msg: Fields, slot: int) -> None:
+        k = cv.index_of_text(msg.frame_id)
         entry = self._slots.put(k, slot, msg)
         if entry is None:
             return
@@ -101,12 +111,13 @@ class ObserverNode(runtime.SuiteNode):
             return
         self._slots.close(k)
         enc, pa, pb = entry
-        assert isinstance(enc, JointState)
-        assert isinstance(pa, FluidPressure)
-        assert isinstance(pb, FluidPressure)
+        assert isinstance(enc, wire.JointStateFields)
+        assert isinstance(pa, wire.FluidPressureFields)
+        assert isinstance(pb, wire.FluidPressureFields)
         self._process(k, enc, pa, pb)
 
-    def _process(self, k: int, enc: JointState, pa: FluidPressure, pb: FluidPressure) -> None:
+    def _process(self, k: int, enc: wire.JointStateFields, pa: wire.FluidPressureFields,
+                 pb: wire.FluidPressureFields) -> None:
         y = float(enc.position[0]) if len(enc.position) else float('nan')
         p1 = cv.gauge(float(pa.fluid_pressure), self.atm)
         p2 = cv.gauge(float(pb.fluid_pressure), self.atm)
@@ -124,10 +135,8 @@ class ObserverNode(runtime.SuiteNode):
         elif self.diag.level != OK:
             self.diag.set(OK, 'running')
         est = self.observer.update(y, p1, p2)
-        cv.copy_alignment(self._est.header, enc.header)
-        cv.fill_vector(self._est, (est.position, est.velocity, est.acceleration,
-                                   est.disturbance))
-        self.pub.publish(self._est)
+        self.pub.publish(self._est.encode(enc.stamp_ns, enc.frame_id, (
+            est.position, est.velocity, est.acceleration, est.disturbance)))
         self.estimates += 1
         if self.estimates == 1:
             self.diag.set(OK, 'running')

@@ -14,7 +14,11 @@ holds the rig's hold voltage, as the emulator starts at rest).
 
 Time modes:
 
-* ``realtime``: a 2 ms steady-clock timer steps the emulator with the command held at the tick.
+* ``realtime``: every 2 ms on the steady clock (a deadline of the spin loop, on an absolute
+  schedule; a tick more than a period late is counted and the schedule moves on) the plant
+  takes the commands that arrived since the last tick (the last valid one is held, as a DAQ
+  samples its input; commands are polled, so they never wake the plant) and steps the
+  emulator.
 * ``lockstep``: the plant publishes ``/clock`` (sample time k·Ts), publishes sample k and steps
   to k+1 only when the command for k has arrived; no command within ``lockstep_timeout`` stops
   the run with an error (exit 1). The run is then a pure function of the seed and parameters.
@@ -41,7 +45,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64, String
 
 from barrel_ros.core import contract
@@ -50,7 +54,7 @@ from barrel_ros.core.control.trajectory import make_trajectory
 from barrel_ros.core.loop import RunConfig
 from barrel_ros.core.rig.plant import Measurement, RigEmulator
 from barrel_ros.nodes import conversions as cv
-from barrel_ros.nodes import runtime
+from barrel_ros.nodes import runtime, wire
 from barrel_ros.nodes.runtime import ERROR, OK, WARN
 
 _DEG = math.pi / 180.0
@@ -121,19 +125,18 @@ class PlantNode(runtime.SuiteNode):
         sd = c.rig.sensors.pressure_noise * c.rig.sensors.pressure_range
         self._atm = c.atmospheric
 
-        self._enc = cv.named_vector(contract.ENCODER)
-        self._pa = cv.pressure_message(sd * sd)
-        self._pb = cv.pressure_message(sd * sd)
-        self._truth = cv.named_vector(contract.GROUND_TRUTH)
+        self._variance = sd * sd
+        self._enc = wire.NamedVectorEncoder(contract.ENCODER.field_names)
+        self._truth = wire.NamedVectorEncoder(contract.GROUND_TRUTH.field_names)
         self._clock_msg = ClockMsg()
         self.pub_enc = self.create_publisher(
             JointState, contract.ENCODER.name,
             runtime.publisher_qos(contract.ENCODER, self.lockstep))
         self.pub_pa = self.create_publisher(
-            type(self._pa), contract.PRESSURE_A.name,
+            FluidPressure, contract.PRESSURE_A.name,
             runtime.publisher_qos(contract.PRESSURE_A, self.lockstep))
         self.pub_pb = self.create_publisher(
-            type(self._pb), contract.PRESSURE_B.name,
+            FluidPressure, contract.PRESSURE_B.name,
             runtime.publisher_qos(contract.PRESSURE_B, self.lockstep))
         self.pub_truth = self.create_publisher(
             JointState, contract.GROUND_TRUTH.name,
@@ -141,9 +144,13 @@ class PlantNode(runtime.SuiteNode):
         self.pub_clock = self.create_publisher(ClockMsg, contract.CLOCK.name,
                                                runtime.sample_qos(contract.CLOCK)) \
             if self.lockstep else None
-        self.sub_cmd = self.create_subscription(Float64, contract.VALVE_COMMAND.name,
-                                                self._on_command,
-                                                runtime.sample_qos(contract.VALVE_COMMAND))
+        # Real time: the tick samples the latest command, as the rig's I/O loop does, so a
+        # command never wakes the plant; lockstep: the command is what advances the plant.
+        self.sub_cmd = self.create_subscription(
+            Float64, contract.VALVE_COMMAND.name, self._on_command,
+            runtime.sample_qos(contract.VALVE_COMMAND), raw=True) if self.lockstep else \
+            self.create_polled_subscription(Float64, contract.VALVE_COMMAND.name,
+                                            runtime.sample_qos(contract.VALVE_COMMAND))
         sub_cfg = self.create_subscription(String, contract.RUN_CONFIG.name,
                                            self._on_run_config,
                                            runtime.sample_qos(contract.RUN_CONFIG))
@@ -179,8 +186,8 @@ class PlantNode(runtime.SuiteNode):
         self._matched_at: float | None = None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
-        self._tick_timer = None if self.lockstep else self.create_timer(
-            self.ts, self._tick, clock=steady, autostart=False)
+        self._next_tick = 0.0
+        self.late_ticks = 0
         self._timeout_timer = self.create_timer(0.05, self._check_lockstep, clock=steady) \
             if self.lockstep else None
 
@@ -188,9 +195,9 @@ class PlantNode(runtime.SuiteNode):
         self._lat_cmds: collections.deque[tuple[int, float]] = collections.deque()
         self._latencies: list[tuple[int, int, int]] = []
         self._tick_ns: list[int] = []
-        if self.latency_log:
-            self.create_subscription(JointState, contract.CONTROLLER_STATE.name, self._on_state,
-                                     runtime.sample_qos(contract.CONTROLLER_STATE))
+        self._sub_state = self.create_polled_subscription(
+            JointState, contract.CONTROLLER_STATE.name,
+            runtime.sample_qos(contract.CONTROLLER_STATE)) if self.latency_log else None
         self.diag.values = {'mode': c.mode, 'seed': str(c.seed)}
         self.diag.refresh = self._update_diag_values
         self.diag.set(OK, 'waiting for the run config and the other nodes', publish_now=True)
@@ -264,8 +271,10 @@ class PlantNode(runtime.SuiteNode):
         self.diag.set(OK, 'running', publish_now=True)
         self.get_logger().info(f'{self.common.mode}: sample 0 at {m0.angle / _DEG:.3f}°')
         self._publish(m0)
-        if self._tick_timer is not None:
-            self._tick_timer.reset()
+        if not self.lockstep:
+            self._next_tick = time.monotonic() + self.ts
+            self.deadline = self._next_tick
+            self.wake_loop()  # the current spin slice was cut for no deadline
 
     # ------------------------------------------------------------------ samples
     def _publish(self, m: Measurement) -> None:
@@ -278,24 +287,24 @@ class PlantNode(runtime.SuiteNode):
         else:
             stamp = self.get_clock().now().nanoseconds
         atm = self._atm
-        for msg in (self._enc, self._pa, self._pb, self._truth):
-            cv.set_header(msg.header, stamp, k)
-        self._enc.position = [m.angle]
-        self._pa.fluid_pressure = cv.absolute(m.pressure_a, atm)
-        self._pb.fluid_pressure = cv.absolute(m.pressure_b, atm)
+        frame = str(k)
+        enc = self._enc.encode(stamp, frame, (m.angle,))
+        pa = wire.encode_fluid_pressure(stamp, frame, cv.absolute(m.pressure_a, atm),
+                                        self._variance)
+        pb = wire.encode_fluid_pressure(stamp, frame, cv.absolute(m.pressure_b, atm),
+                                        self._variance)
         self.awaiting = True
         self._cmd_since_tick = 0
         self._published_at = time.monotonic()
         if self.latency_log:
-            self._lat_pub_ns[k] = time.monotonic_ns()
-        self.pub_enc.publish(self._enc)
-        self.pub_pa.publish(self._pa)
-        self.pub_pb.publish(self._pb)
+            self._lat_pub_ns[k] = time.time_ns()
+        self.pub_enc.publish(enc)
+        self.pub_pa.publish(pa)
+        self.pub_pb.publish(pb)
         t = self.rig.truth()
-        cv.fill_vector(self._truth, (t.angle, t.velocity, t.acceleration, t.chamber_a,
-                                     t.chamber_b, t.port_a, t.port_b, t.supply, t.spool,
-                                     t.command, t.disturbance))
-        self.pub_truth.publish(self._truth)
+        self.pub_truth.publish(self._truth.encode(stamp, frame, (
+            t.angle, t.velocity, t.acceleration, t.chamber_a, t.chamber_b, t.port_a, t.port_b,
+            t.supply, t.spool, t.command, t.disturbance)))
 
     def _step(self) -> None:
         k = self.rig.index
@@ -308,12 +317,16 @@ class PlantNode(runtime.SuiteNode):
             return
         self._publish(self.rig.step(self.held))
 
-    def _on_command(self, msg: Float64) -> None:
-        u = float(msg.data)
+    def _on_command(self, data: bytes, received_ns: int | None = None) -> None:
+        try:
+            u = cv.decode_float64(data)
+        except wire.WireError as err:
+            u = math.nan  # rejected below, like any command that is not a number
+            self.get_logger().warning(f'malformed valve command ({err})', once=True)
         self.commands += 1
         self._cmd_since_tick += 1
         if self.latency_log:
-            self._lat_cmds.append((time.monotonic_ns(), u))
+            self._lat_cmds.append((time.time_ns() if received_ns is None else received_ns, u))
         if not math.isfinite(u):
             self.rejected += 1
             self.diag.set(WARN, f'rejected a non-finite valve command ({u}); holding '
@@ -334,8 +347,23 @@ class PlantNode(runtime.SuiteNode):
             self.awaiting = False
             self._step()
 
-    def _tick(self) -> None:
-        now = time.monotonic()
+    def on_deadline(self, now: float) -> None:
+        """Real time: the 2 ms tick is due (absolute schedule; late ticks are skipped)."""
+        nxt = self._next_tick + self.ts
+        if now >= nxt:  # more than a period late: count it, keep the phase
+            late = int((now - self._next_tick) / self.ts)
+            self.late_ticks += late
+            nxt = self._next_tick + (late + 1) * self.ts
+        self._next_tick = nxt
+        self.deadline = nxt
+        self._tick(now)
+
+    def _tick(self, now: float) -> None:
+        for data, info in runtime.take_all(self.sub_cmd):
+            self._on_command(data, int(info['received_timestamp']))
+        if self._sub_state is not None:
+            for data, _ in runtime.take_all(self._sub_state):
+                self._on_state(data)
         self.ticks += 1
         if self.latency_log:
             self._tick_ns.append(time.monotonic_ns())
@@ -361,11 +389,15 @@ class PlantNode(runtime.SuiteNode):
                         '(see its log)')
 
     # ------------------------------------------------------------------ benchmark probe
-    def _on_state(self, msg: JointState) -> None:
-        k = cv.index_of(msg.header)
+    def _on_state(self, data: bytes) -> None:
+        try:
+            msg = cv.decode_joint_state(data)
+        except wire.WireError:
+            return
+        k = cv.index_of_text(msg.frame_id)
         if k < 0 or not msg.position:
             return
-        u = float(msg.position[0])
+        u = msg.position[0]
         sent = self._lat_pub_ns.pop(k, None)
         while self._lat_cmds:
             t_cmd, cmd = self._lat_cmds.popleft()
@@ -381,6 +413,7 @@ class PlantNode(runtime.SuiteNode):
             'sample': str(self.rig.index), 'commands': str(self.commands),
             'rejected_nonfinite': str(self.rejected), 'clamped': str(self.clamped),
             'watchdog_trips': str(self.watchdog_trips), 'missed_ticks': str(self.missed_ticks),
+            'late_ticks': str(self.late_ticks),
             'held_command_V': f'{self.held:.4f}'})
 
     def drain(self, executor: object) -> None:
@@ -392,6 +425,7 @@ class PlantNode(runtime.SuiteNode):
         if self.latency_log:
             data = {'latencies': self._latencies, 'tick_ns': self._tick_ns,
                     'ticks': self.ticks, 'missed_ticks': self.missed_ticks,
+                    'late_ticks': self.late_ticks,
                     'samples': self.rig.index + 1, 'commands': self.commands}
             Path(self.latency_log).write_text(json.dumps(data), encoding='utf-8')
 

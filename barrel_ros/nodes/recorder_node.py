@@ -1,10 +1,19 @@
 """``recorder``: the contract's recorded topics into a rosbag2 MCAP bag (metadata v9).
 
-Subscribes to every recorded contract topic as serialized CDR (``raw=True``) and appends the
-bytes unchanged with :class:`~barrel_ros.bag.writer.BagWriter` (explicit QoS per topic from the
-contract). The bag timestamp of a per-sample message (and of diagnostics) is its header stamp,
-so a lockstep bag is identical from run to run and aligns with the offline loop's; headerless
-messages (valve command, run config) get the receive time on the node's clock.
+Subscribes to every recorded contract topic as serialized CDR and appends the bytes unchanged
+with :class:`~barrel_ros.bag.writer.BagWriter` (explicit QoS per topic from the contract).
+
+**Batches.** The recorder is not on the control path, so no message wakes it: its subscriptions
+are polled (:meth:`~barrel_ros.nodes.runtime.SuiteNode.create_polled_subscription`) and every
+``batch_period`` it takes what DDS has queued on each topic (reliable, 5000 deep), sorts the
+batch by log time and writes it. At 500 Hz that is one wake-up per batch instead of about four
+per sample.
+
+**Log times.** The bag timestamp of a per-sample message (and of diagnostics) is its header
+stamp, so a lockstep bag is identical from run to run and aligns with the offline loop's.
+Headerless messages (valve command, run config) get the time DDS received them (real time:
+``received_timestamp`` of the message info, system clock = the node's ROS time), or in
+lockstep the node's sim time when taken.
 
 The pending MCAP chunk is flushed every ``flush_period`` seconds (wall clock), so a hard kill
 loses at most about that much; SIGINT/SIGTERM drain what DDS still holds, then finalise the bag
@@ -32,7 +41,7 @@ from barrel_ros.nodes import conversions as cv
 from barrel_ros.nodes import runtime
 from barrel_ros.nodes.runtime import ERROR, OK
 
-USAGE = """usage: recorder --ros-args -p bag:=DIR [-p flush_period:=1.0]
+USAGE = """usage: recorder --ros-args -p bag:=DIR [-p flush_period:=1.0] [-p batch_period:=0.02]
 
 Records every recorded topic of the contract into a new rosbag2 MCAP bag DIR (must not exist).
 Finalises the bag on SIGINT/SIGTERM."""
@@ -56,12 +65,15 @@ class RecorderSettings:
 
     Attributes:
         flush_period: Chunk flush period (wall clock) [s].
+        batch_period: Period of taking and writing queued messages (wall clock) [s].
         drain_quiet: On stop, record until nothing arrived for this long [s].
         drain_timeout: On stop, longest drain [s].
     """
 
     flush_period: float = spec(1.0, 's', (0.05, 60.0), 'designed',
                                'Close the pending MCAP chunk this often (wall clock)')
+    batch_period: float = spec(0.02, 's', (0.001, 1.0), 'designed',
+                               'Take and write what DDS has queued this often (wall clock)')
     drain_quiet: float = spec(0.3, 's', (0.01, 10.0), 'designed',
                               'On stop: keep recording until no sample or command arrived '
                               'for this long')
@@ -80,6 +92,7 @@ class RecorderNode(runtime.SuiteNode):
                                        '--ros-args -p bag:=bags/<name>')
         settings = RecorderSettings(**runtime.declare_section(self, RecorderSettings))
         self.flush_period = settings.flush_period
+        self.batch_period = settings.batch_period
         self.drain_quiet = settings.drain_quiet
         self.drain_timeout = settings.drain_timeout
         try:
@@ -89,14 +102,18 @@ class RecorderNode(runtime.SuiteNode):
             raise runtime.StartupError(f'recorder: {err}') from err
         self.bag = bag
         self.received = 0
+        self.lockstep = runtime.declare_string(
+            self, 'mode', 'realtime', 'Time mode (lockstep: headerless messages get sim time)',
+            choices=runtime.MODES) == 'lockstep'
         self._last_rx = time.monotonic()
+        self._inputs: list[tuple[int, contract.Topic, bool, Any]] = []
         subs = []
-        for topic in contract.RECORDED:
+        for order, topic in enumerate(contract.RECORDED):
             qos = cv.qos_profile(topic.qos, depth=max(topic.qos.depth, DEPTH)
                                  if topic.per_sample or topic is contract.VALVE_COMMAND
                                  or topic is contract.DIAGNOSTICS else topic.qos.depth)
-            sub = self.create_subscription(MSG_TYPES[topic.msgtype], topic.name,
-                                           self._writer_for(topic), qos, raw=True)
+            sub = self.create_polled_subscription(MSG_TYPES[topic.msgtype], topic.name, qos)
+            self._inputs.append((order, topic, topic.msgtype in _STAMPED, sub))
             if topic is not contract.DIAGNOSTICS:
                 subs.append((topic, sub))
         self.diag = runtime.Diagnostics(self, 'barrel_ros/recorder')
@@ -104,29 +121,44 @@ class RecorderNode(runtime.SuiteNode):
         self.diag.refresh = self._refresh
         self.create_timer(self.flush_period, self._flush,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.deadline = time.monotonic() + self.batch_period
         self.diag.set(OK, f'recording to {bag}', publish_now=True)
         self.get_logger().info(f'recording {len(contract.RECORDED)} topics to {bag}')
 
-    def _writer_for(self, topic: contract.Topic) -> Any:
-        name = topic.name
-        stamped = topic.msgtype in _STAMPED
+    def on_deadline(self, now: float) -> None:
+        """Take and write the batch; the next one is due ``batch_period`` later."""
+        self.deadline = now + self.batch_period
+        self._record_batch()
+
+    def _record_batch(self) -> int:
+        batch: list[tuple[int, int, str, bytes]] = []
+        clock_now: int | None = None
+        for order, topic, stamped, sub in self._inputs:
+            for data, info in runtime.take_all(sub):
+                stamp = cv.raw_stamp_ns(data) if stamped else None
+                if stamp is None:
+                    if self.lockstep:
+                        if clock_now is None:
+                            clock_now = self.get_clock().now().nanoseconds
+                        stamp = clock_now
+                    else:
+                        stamp = int(info['received_timestamp'])
+                batch.append((stamp, order, topic.name, data))
+                if stamped and topic is not contract.DIAGNOSTICS:
+                    self.running = True
+        if not batch:
+            return 0
+        batch.sort(key=lambda m: (m[0], m[1]))
         write = self.writer.write
-        clock = self.get_clock()
-
-        def callback(data: bytes) -> None:
-            stamp = cv.raw_stamp_ns(data) if stamped else None
-            if stamp is None:
-                stamp = clock.now().nanoseconds
-            try:
+        try:
+            for stamp, _, name, data in batch:
                 write(name, stamp, data)
-            except BagError as err:
-                raise runtime.RunError(f'recorder: {err}') from err
-            self.received += 1
-            if name != contract.DIAGNOSTICS.name:
-                self.running = stamped or self.running
-                self._last_rx = time.monotonic()
-
-        return callback
+        except BagError as err:
+            raise runtime.RunError(f'recorder: {err}') from err
+        self.received += len(batch)
+        if any(m[2] != contract.DIAGNOSTICS.name for m in batch):
+            self._last_rx = time.monotonic()
+        return len(batch)
 
     def _refresh(self) -> None:
         self.diag.values = {'bag': self.bag, 'messages': str(self.received),
@@ -144,7 +176,9 @@ class RecorderNode(runtime.SuiteNode):
         deadline = time.monotonic() + self.drain_timeout
         self._last_rx = time.monotonic()
         while time.monotonic() < deadline and time.monotonic() - self._last_rx < self.drain_quiet:
-            executor.spin_once(timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.02)
+            self._record_batch()
+        self._record_batch()
 
     def on_shutdown(self) -> None:
         """Finalise the bag."""

@@ -8,11 +8,17 @@ turned into a :class:`StartupError` naming the key and the range, and the node e
 :data:`EXIT_CONFIG` before it publishes anything.
 
 **Spin loop and shutdown.** :func:`run` owns the process: it initialises rclpy *without* its
-signal handlers and installs its own for SIGINT/SIGTERM, which only set a flag; the loop
-``while not stopping: executor.spin_once(timeout)`` (the EventsExecutor, whose ``spin()`` stalls
-in this rclpy, see ``ros2_conventions.md``) then ends, the node's :meth:`SuiteNode.on_shutdown`
-runs while the context is still valid (the controller publishes a last 0 V, the recorder
-finalises its bag), and only then is the node destroyed and rclpy shut down. No spin thread.
+signal handlers and installs its own for SIGINT/SIGTERM, which only set a flag. The loop hands
+the EventsExecutor slices of time (:func:`spin_slice`: ``spin_until_future_complete`` on a
+future that only :meth:`SuiteNode.finish` completes, bounded by ``poll`` and by the node's
+next :attr:`SuiteNode.deadline`), so callbacks run back to back in C++ without a round trip
+through Python per event (``spin()`` stalls in this rclpy, see ``ros2_conventions.md``, and a
+``spin_once`` loop costs a Python iteration per message). Periodic work that must be on time —
+the plant's 2 ms tick, the controller's staleness check — is a *deadline* the loop keeps
+(:meth:`SuiteNode.on_deadline`) rather than an rclpy timer, whose extra timer thread costs a
+thread wake-up per period. When the loop ends, the node's :meth:`SuiteNode.on_shutdown` runs
+while the context is still valid (the controller publishes a last 0 V, the recorder finalises
+its bag), and only then is the node destroyed and rclpy shut down. No spin thread.
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ import os
 import signal
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from types import FrameType
 from typing import Any
 
@@ -39,6 +45,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
+from rclpy.task import Future
 from rclpy.utilities import ok, try_shutdown
 
 from barrel_ros.core import contract
@@ -335,6 +343,31 @@ class SuiteNode(Node):
     exit_reason: str = ''
     running: bool = False
     ready: bool = False
+    #: Steady-clock time [s, ``time.monotonic``] at which the spin loop calls
+    #: :meth:`on_deadline` (``None``: no deadline).
+    deadline: float | None = None
+    _wake: Future | None = None
+    _polled: tuple[Subscription, ...] = ()
+
+    @property
+    def subscriptions(self) -> Iterator[Subscription]:
+        """The subscriptions the executor dispatches: every one but the polled ones."""
+        polled = self._polled
+        for sub in super().subscriptions:
+            if not any(sub is p for p in polled):
+                yield sub
+
+    def create_polled_subscription(self, msg_type: type, topic: str,
+                                   qos: Any) -> Subscription:
+        """A raw subscription that no executor dispatches: read it with :func:`take_all`.
+
+        DDS still receives and queues its messages (up to the QoS depth), but no message wakes
+        the node: a node that samples a stream at its own pace (the plant's tick, the recorder's
+        batches) saves a thread wake-up per message.
+        """
+        sub = self.create_subscription(msg_type, topic, _no_callback, qos, raw=True)
+        self._polled = (*self._polled, sub)
+        return sub
 
     def setup_links(self, diag: Diagnostics, pubs: Sequence[tuple[contract.Topic, Any]],
                     subs: Sequence[tuple[contract.Topic, Any]]) -> None:
@@ -384,6 +417,23 @@ class SuiteNode(Node):
         if self.exit_code is None:
             self.exit_code = code
             self.exit_reason = reason
+        self.wake_loop()
+
+    def wake_loop(self) -> None:
+        """End the current spin slice early (a new :attr:`deadline`, or finishing)."""
+        wake = self._wake
+        if wake is not None and not wake.done():
+            wake.set_result(None)
+
+    def on_deadline(self, now: float) -> None:
+        """Called by the spin loop once ``time.monotonic()`` reached :attr:`deadline`.
+
+        Set the next :attr:`deadline` (or ``None``) here.
+
+        Args:
+            now: The steady-clock time of the call [s].
+        """
+        self.deadline = None
 
     def on_shutdown(self) -> None:
         """Called once, with the context still valid, before the node is destroyed."""
@@ -407,6 +457,27 @@ class SuiteNode(Node):
 
         The recorder empties its queues here.
         """
+
+
+def _no_callback(_data: bytes) -> None:
+    """The callback of a polled subscription (never dispatched)."""
+
+
+def take_all(sub: Subscription) -> list[tuple[bytes, dict[str, Any]]]:
+    """Every message queued on a polled raw subscription, oldest first.
+
+    Returns:
+        ``(cdr_bytes, info)`` pairs; ``info['received_timestamp']`` is when DDS received the
+        message [ns, system clock].
+    """
+    out: list[tuple[bytes, dict[str, Any]]] = []
+    # the take an executor does (rclpy.executors.Executor._take_subscription), without a wake
+    with sub.handle:
+        take = sub.handle.take_message
+        msg_type = sub.msg_type
+        while (got := take(msg_type, True)) is not None:
+            out.append(got)
+    return out
 
 
 def _install_signal_handlers(stop: list[str]) -> None:
@@ -472,7 +543,7 @@ def run(factory: Callable[[], SuiteNode], *, usage: str, argv: Sequence[str] | N
         node.get_logger().info('started')
         try:
             while not stop and node.exit_code is None and ok():
-                executor.spin_once(timeout_sec=poll)
+                spin_slice(executor, node, poll)
         except RunError as err:
             node.get_logger().error(str(err))
             node.finish(EXIT_FAILURE, str(err))
@@ -501,6 +572,32 @@ def run(factory: Callable[[], SuiteNode], *, usage: str, argv: Sequence[str] | N
             node.destroy_node()
         try_shutdown()
     return code
+
+
+def spin_slice(executor: Any, node: SuiteNode, poll: float) -> None:
+    """Run callbacks for up to ``poll`` seconds, then keep the node's deadline if it is due.
+
+    The slice ends early at :attr:`SuiteNode.deadline` or when the node calls
+    :meth:`SuiteNode.wake_loop` (``finish`` does).
+    """
+    now = time.monotonic()
+    deadline = node.deadline
+    if deadline is not None and now >= deadline:
+        node.on_deadline(now)
+        return
+    timeout = poll if deadline is None else min(poll, deadline - now)
+    if isinstance(executor, SingleThreadedExecutor):
+        executor.spin_once(timeout_sec=timeout)
+    else:
+        wake: Future = Future()
+        node._wake = wake
+        executor.spin_until_future_complete(wake, timeout_sec=timeout)
+        node._wake = None
+    deadline = node.deadline
+    if deadline is not None:
+        now = time.monotonic()
+        if now >= deadline:
+            node.on_deadline(now)
 
 
 def spin_until(node: Node, executor: Any, condition: Callable[[], bool], timeout: float,

@@ -28,7 +28,7 @@ from barrel_ros.core import contract
 from barrel_ros.core.control.trajectory import TRAJECTORY_KINDS, Trajectory, make_trajectory
 from barrel_ros.core.loop import RunConfig
 from barrel_ros.nodes import conversions as cv
-from barrel_ros.nodes import runtime
+from barrel_ros.nodes import runtime, wire
 from barrel_ros.nodes.runtime import OK, WARN
 
 USAGE = """usage: trajectory [--ros-args --params-file FILE -p name:=value ...]
@@ -66,14 +66,14 @@ class TrajectoryNode(runtime.SuiteNode):
         self.first_index = -1
         self.last_index = -1
         self.skipped = 0
-        self._ref = cv.named_vector(contract.REFERENCE)
+        self._ref = wire.NamedVectorEncoder(contract.REFERENCE.field_names)
         self.pub_ref = self.create_publisher(
             JointState, contract.REFERENCE.name,
             runtime.publisher_qos(contract.REFERENCE, c.mode == 'lockstep'))
         self.pub_cfg = self.create_publisher(String, contract.RUN_CONFIG.name,
                                              runtime.sample_qos(contract.RUN_CONFIG))
         sub = self.create_subscription(JointState, contract.ENCODER.name, self._on_encoder,
-                                       runtime.sample_qos(contract.ENCODER))
+                                       runtime.sample_qos(contract.ENCODER), raw=True)
         self.diag = runtime.Diagnostics(self, 'barrel_ros/trajectory')
         self.setup_links(self.diag, [(contract.REFERENCE, self.pub_ref),
                                      (contract.RUN_CONFIG, self.pub_cfg)],
@@ -90,10 +90,16 @@ class TrajectoryNode(runtime.SuiteNode):
                             'last_sample': str(self.last_index),
                             'samples': str(self.samples), 'skipped_invalid': str(self.skipped)}
 
-    def _on_encoder(self, msg: JointState) -> None:
-        k = cv.index_of(msg.header)
-        values = cv.vector_values(msg, 1)
-        if k < 0 or values is None or not _finite(values[0]):
+    def _on_encoder(self, data: bytes) -> None:
+        try:
+            msg = cv.decode_joint_state(data)
+        except wire.WireError as err:
+            self.skipped += 1
+            self.diag.set(WARN, f'malformed encoder message ({err}): no reference for it')
+            return
+        k = cv.index_of_text(msg.frame_id)
+        values = msg.position
+        if k < 0 or not values or not _finite(values[0]):
             self.skipped += 1
             self.diag.set(WARN, f'encoder sample {k} is invalid: no reference for it')
             return
@@ -109,9 +115,8 @@ class TrajectoryNode(runtime.SuiteNode):
         if n < 0:
             return
         ref = self.trajectory.sample(n * self.ts)
-        cv.copy_alignment(self._ref.header, msg.header)
-        cv.fill_vector(self._ref, (ref.position, ref.velocity, ref.acceleration, ref.jerk))
-        self.pub_ref.publish(self._ref)
+        self.pub_ref.publish(self._ref.encode(msg.stamp_ns, msg.frame_id, (
+            ref.position, ref.velocity, ref.acceleration, ref.jerk)))
         self.last_index = k
         if self.exit_when_done and n + 1 >= self.samples:
             self.finish(runtime.EXIT_OK, f'trajectory complete: {self.samples} samples')

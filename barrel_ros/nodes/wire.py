@@ -1,0 +1,292 @@
+"""The contract's per-sample messages as CDR bytes: encode and decode at the node edge.
+
+Why this module exists: at 500 Hz the suite moves about 26 messages per 2 ms sample, and in
+rclpy most of a message's cost is the conversion between the C message and its Python object
+(``JointState`` builds a ``Header``, a ``Time``, a list of names and three arrays, each through
+checking property setters). Measured on the 2-core target machine (``bench/wire_cost.py``),
+a typed ``JointState`` subscription costs about 50 µs per message against 24 µs raw, and a
+typed publication 44 µs against 22 µs for ready bytes. So the nodes subscribe with
+``raw=True`` and publish ``bytes``, and this module turns those bytes into the few numbers a
+node needs and back, with precompiled :mod:`struct` layouts (a few µs per message).
+
+The format is OMG CDR (XCDR1, what rmw_fastrtps_cpp writes for ROS 2 types): a 4-byte
+encapsulation header (``00 01`` little endian, ``00 00`` big endian, two option bytes), then
+the fields in order, each primitive aligned to its size counted from the end of the
+encapsulation header; a string is a ``uint32`` length including the terminating NUL, then the
+bytes and the NUL; a sequence is a ``uint32`` count, then its elements. Padding is written as
+zeros and ignored when read. Tests check every encoder against rclpy's own serializer and every
+decoder against rclpy's deserializer, in both byte orders.
+
+Any other encapsulation (XCDR2 from another DDS vendor) raises :class:`UnsupportedEncodingError`, on
+which the node falls back to rclpy's full deserializer (``conversions``); malformed or
+truncated bytes raise :class:`WireError`, which the nodes treat as an invalid sample.
+
+No rclpy and no message classes here: plain bytes and floats.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Sequence
+from typing import NamedTuple
+
+#: Nanoseconds per second.
+NS = 1_000_000_000
+#: Encapsulation header of little-endian CDR (what this module writes).
+CDR_LE = b'\x00\x01\x00\x00'
+_ORIGIN = 4  # alignment counts from the end of the encapsulation header
+
+_LE = {'stamp': struct.Struct('<iI'), 'u32': struct.Struct('<I'), 'f64': struct.Struct('<d'),
+       'f64x2': struct.Struct('<dd')}
+_BE = {'stamp': struct.Struct('>iI'), 'u32': struct.Struct('>I'), 'f64': struct.Struct('>d'),
+       'f64x2': struct.Struct('>dd')}
+_HEAD_LE = struct.Struct('<iII')  # stamp and the frame_id length
+_U32_LE = _LE['u32']
+_F64_LE = _LE['f64']
+_F64X2_LE = _LE['f64x2']
+_ZEROS = bytes(8)
+_TWO_EMPTY = bytes(8)  # velocity[] and effort[]: two zero counts
+_MAX_ELEMENTS = 1 << 20  # a sequence longer than this is corrupt data, not a message
+
+
+class WireError(ValueError):
+    """The bytes are not a well-formed message of the expected type."""
+
+
+class UnsupportedEncodingError(WireError):
+    """The bytes use an encapsulation other than XCDR1 (decode them with rclpy instead)."""
+
+
+class JointStateFields(NamedTuple):
+    """A decoded ``sensor_msgs/JointState`` (stamp in integer ns)."""
+
+    stamp_ns: int
+    frame_id: str
+    name: tuple[str, ...]
+    position: tuple[float, ...]
+    velocity: tuple[float, ...]
+    effort: tuple[float, ...]
+
+
+class FluidPressureFields(NamedTuple):
+    """A decoded ``sensor_msgs/FluidPressure`` (stamp in integer ns, pressure in Pa absolute)."""
+
+    stamp_ns: int
+    frame_id: str
+    fluid_pressure: float
+    variance: float
+
+
+# ---------------------------------------------------------------------------- encoding
+def _string(text: str) -> bytes:
+    raw = text.encode('utf-8')
+    return _U32_LE.pack(len(raw) + 1) + raw + b'\x00'
+
+
+def _header_bytes(stamp_ns: int, frame_id: str) -> bytes:
+    """Stamp and frame_id (unpadded), starting at the alignment origin."""
+    sec, nanosec = divmod(stamp_ns, NS)
+    raw = frame_id.encode('utf-8')
+    return _HEAD_LE.pack(sec, nanosec, len(raw) + 1) + raw + b'\x00'
+
+
+def _pad(offset: int, align: int) -> bytes:
+    return _ZEROS[:(-offset) % align]
+
+
+class NamedVectorEncoder:
+    """Encode a contract named vector: a ``JointState`` with fixed names and ``position`` only.
+
+    Args:
+        names: The ``name`` entries, in order (the topic's field names).
+    """
+
+    def __init__(self, names: Sequence[str]) -> None:
+        self.names = tuple(names)
+        block = _U32_LE.pack(len(self.names))
+        for name in self.names:
+            block += _pad(len(block), 4) + _string(name)
+        # the block starts 4-aligned, so its inner padding is the same wherever it lands
+        self._names = block
+        self._count = len(self.names)
+        self._values = struct.Struct(f'<{self._count}d')
+
+    def encode(self, stamp_ns: int, frame_id: str, values: Sequence[float]) -> bytes:
+        """CDR bytes of the message.
+
+        Args:
+            stamp_ns: Header stamp [ns] (≥ 0).
+            frame_id: Header frame_id (the sample index as text).
+            values: One value per name, in the names' order (SI units of the topic).
+
+        Raises:
+            WireError: If ``values`` does not have one entry per name.
+        """
+        if len(values) != self._count:
+            msg = f'named vector {self.names}: got {len(values)} values'
+            raise WireError(msg)
+        head = _header_bytes(stamp_ns, frame_id)
+        off = len(head)
+        pad1 = _pad(off, 4)
+        off += len(pad1) + len(self._names)
+        pad2 = _pad(off, 4)
+        off += len(pad2) + 4
+        pad3 = _pad(off, 8) if self._count else b''
+        return b''.join((CDR_LE, head, pad1, self._names, pad2, _U32_LE.pack(self._count), pad3,
+                         self._values.pack(*values), _TWO_EMPTY))
+
+
+def encode_fluid_pressure(stamp_ns: int, frame_id: str, fluid_pressure: float,
+                          variance: float) -> bytes:
+    """CDR bytes of a ``sensor_msgs/FluidPressure`` [Pa absolute, Pa²]."""
+    head = _header_bytes(stamp_ns, frame_id)
+    return b''.join((CDR_LE, head, _pad(len(head), 8),
+                     _F64X2_LE.pack(fluid_pressure, variance)))
+
+
+def encode_float64(value: float) -> bytes:
+    """CDR bytes of a ``std_msgs/Float64``."""
+    return CDR_LE + _F64_LE.pack(value)
+
+
+# ---------------------------------------------------------------------------- decoding
+def _codec(data: bytes) -> dict[str, struct.Struct]:
+    if len(data) < 4:
+        msg = f'{len(data)} bytes: shorter than the CDR encapsulation header'
+        raise WireError(msg)
+    if data[0] != 0 or data[1] > 1:
+        msg = f'encapsulation {data[:2].hex()} is not XCDR1 (00 00 / 00 01)'
+        raise UnsupportedEncodingError(msg)
+    return _LE if data[1] == 1 else _BE
+
+
+def _align(offset: int, align: int) -> int:
+    return offset + (-(offset - _ORIGIN)) % align
+
+
+def _need(data: bytes, end: int, what: str) -> None:
+    if end > len(data):
+        msg = f'truncated at {what}: needs {end} bytes, has {len(data)}'
+        raise WireError(msg)
+
+
+def _read_string(data: bytes, off: int, c: dict[str, struct.Struct], what: str) -> tuple[str, int]:
+    off = _align(off, 4)
+    _need(data, off + 4, what)
+    (length,) = c['u32'].unpack_from(data, off)
+    off += 4
+    if length == 0:  # some writers send an empty string as length 0
+        return '', off
+    _need(data, off + length, what)
+    if data[off + length - 1] != 0:
+        msg = f'{what}: string is not NUL-terminated'
+        raise WireError(msg)
+    try:
+        text = data[off:off + length - 1].decode('utf-8')
+    except UnicodeDecodeError as err:
+        msg = f'{what}: not UTF-8 ({err})'
+        raise WireError(msg) from err
+    return text, off + length
+
+
+def _read_header(data: bytes, c: dict[str, struct.Struct]) -> tuple[int, str, int]:
+    _need(data, _ORIGIN + 8, 'header.stamp')
+    sec, nanosec = c['stamp'].unpack_from(data, _ORIGIN)
+    frame_id, off = _read_string(data, _ORIGIN + 8, c, 'header.frame_id')
+    return sec * NS + nanosec, frame_id, off
+
+
+def _read_count(data: bytes, off: int, c: dict[str, struct.Struct], what: str) -> tuple[int, int]:
+    off = _align(off, 4)
+    _need(data, off + 4, what)
+    (count,) = c['u32'].unpack_from(data, off)
+    if count > _MAX_ELEMENTS:
+        msg = f'{what}: {count} elements is not a plausible length'
+        raise WireError(msg)
+    return count, off + 4
+
+
+def _read_doubles(data: bytes, off: int, c: dict[str, struct.Struct],
+                  what: str) -> tuple[tuple[float, ...], int]:
+    count, off = _read_count(data, off, c, what)
+    if count == 0:
+        return (), off
+    off = _align(off, 8)
+    end = off + 8 * count
+    _need(data, end, what)
+    fmt = ('<' if c is _LE else '>') + f'{count}d'
+    return struct.unpack_from(fmt, data, off), end
+
+
+def decode_joint_state(data: bytes) -> JointStateFields:
+    """Decode a ``sensor_msgs/JointState``.
+
+    Raises:
+        UnsupportedEncodingError: If the encapsulation is not XCDR1.
+        WireError: If the bytes are truncated or malformed.
+    """
+    c = _codec(data)
+    stamp, frame_id, off = _read_header(data, c)
+    count, off = _read_count(data, off, c, 'name')
+    u32 = c['u32'].unpack_from
+    size = len(data)
+    names = []
+    for i in range(count):  # inlined _read_string: this loop is the hot part
+        off += (-(off - _ORIGIN)) % 4
+        if off + 4 > size:
+            _need(data, off + 4, f'name[{i}]')
+        length = u32(data, off)[0]
+        off += 4
+        end = off + length
+        if length == 0 or end > size or data[end - 1] != 0:
+            text, off = _read_string(data, off - 4, c, f'name[{i}]')  # the slow, exact path
+            names.append(text)
+            continue
+        try:
+            names.append(data[off:end - 1].decode('utf-8'))
+        except UnicodeDecodeError as err:
+            msg = f'name[{i}]: not UTF-8 ({err})'
+            raise WireError(msg) from err
+        off = end
+    position, off = _read_doubles(data, off, c, 'position')
+    velocity, off = _read_doubles(data, off, c, 'velocity')
+    effort, off = _read_doubles(data, off, c, 'effort')
+    return JointStateFields(stamp, frame_id, tuple(names), position, velocity, effort)
+
+
+def decode_fluid_pressure(data: bytes) -> FluidPressureFields:
+    """Decode a ``sensor_msgs/FluidPressure``.
+
+    Raises:
+        UnsupportedEncodingError: If the encapsulation is not XCDR1.
+        WireError: If the bytes are truncated or malformed.
+    """
+    c = _codec(data)
+    stamp, frame_id, off = _read_header(data, c)
+    off = _align(off, 8)
+    _need(data, off + 16, 'fluid_pressure, variance')
+    pressure, variance = c['f64x2'].unpack_from(data, off)
+    return FluidPressureFields(stamp, frame_id, pressure, variance)
+
+
+def decode_float64(data: bytes) -> float:
+    """Decode a ``std_msgs/Float64``.
+
+    Raises:
+        UnsupportedEncodingError: If the encapsulation is not XCDR1.
+        WireError: If the bytes are truncated.
+    """
+    c = _codec(data)
+    _need(data, _ORIGIN + 8, 'data')
+    return float(c['f64'].unpack_from(data, _ORIGIN)[0])
+
+
+def stamp_ns(data: bytes) -> int | None:
+    """Header stamp [ns] of a message whose first field is a ``std_msgs/Header``.
+
+    ``None`` if the bytes are too short or not XCDR1 (the recorder then uses its receive time).
+    """
+    if len(data) < _ORIGIN + 8 or data[0] != 0 or data[1] > 1:
+        return None
+    sec, nanosec = (_LE if data[1] == 1 else _BE)['stamp'].unpack_from(data, _ORIGIN)
+    return int(sec) * NS + int(nanosec)
