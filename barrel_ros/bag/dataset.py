@@ -287,15 +287,15 @@ def run_from_bag(bag: Bag) -> RunData:
             else (index - index[0]) * ts).astype(np.float64)
     angle = _column(enc, 'barrel_elevation')[keep]
 
-    def vec(topic: contract.Topic) -> FloatArray | None:
+    def vec(topic: contract.Topic, fields: int | None = None) -> FloatArray | None:
         s = series.get(topic.name)
         if s is None:
             return None
-        return _join(s, index, stamp, [_column_or_nan(s, f) for f in topic.field_names],
-                     warnings)
+        return _join(s, index, stamp,
+                     [_column_or_nan(s, f) for f in topic.field_names[:fields]], warnings)
 
     reference = vec(contract.REFERENCE)
-    estimate = vec(contract.ESTIMATE)
+    estimate = vec(contract.ESTIMATE, 4)  # the measured sample it carries is in the sensors
     state = vec(contract.CONTROLLER_STATE)
     truth_mat = vec(contract.GROUND_TRUTH)
     truth = (None if truth_mat is None else

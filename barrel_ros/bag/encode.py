@@ -89,7 +89,8 @@ def encode_sample(record: SampleRecord, stamp_ns: int, *, atmospheric: float,
         (contract.REFERENCE, named_vector(stamp_ns, k, contract.REFERENCE, (
             r.position, r.velocity, r.acceleration, r.jerk))),
         (contract.ESTIMATE, named_vector(stamp_ns, k, contract.ESTIMATE, (
-            e.position, e.velocity, e.acceleration, e.disturbance))),
+            e.position, e.velocity, e.acceleration, e.disturbance, m.angle, m.pressure_a,
+            m.pressure_b))),
         (contract.CONTROLLER_STATE, named_vector(stamp_ns, k, contract.CONTROLLER_STATE, (
             c.u, c.s, record.error_integral, 1.0 if c.saturated else 0.0))),
         (contract.VALVE_COMMAND, float64(c.u)),

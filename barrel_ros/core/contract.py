@@ -124,8 +124,11 @@ REFERENCE = Topic(
             ('xd_dddot', 'rad/s^3')))
 ESTIMATE = Topic(
     '/barrel/estimate', 'sensor_msgs/msg/JointState', SAMPLE_QOS, 'observer',
-    'Extended state observer output ξ̂1, ξ̂2, ξ̂3 and the disturbance estimate d̂',
-    fields=(('xi1', 'rad'), ('xi2', 'rad/s'), ('xi3', 'rad/s^2'), ('d_hat', 'rad/s^2')))
+    'Extended state observer output ξ̂1, ξ̂2, ξ̂3 and the disturbance estimate d̂ (NaN: the '
+    'sample was invalid), then the sample it was computed from: the encoder angle and the '
+    'gauge port pressures (the controller takes the sample from here)',
+    fields=(('xi1', 'rad'), ('xi2', 'rad/s'), ('xi3', 'rad/s^2'), ('d_hat', 'rad/s^2'),
+            ('theta_measured', 'rad'), ('p1', 'Pa'), ('p2', 'Pa')))
 CONTROLLER_STATE = Topic(
     '/barrel/controller/state', 'sensor_msgs/msg/JointState', SAMPLE_QOS, 'controller',
     'Stamped command and controller internals: u [V], sliding variable s (NaN for PIVF), '

@@ -1,21 +1,28 @@
 """``controller``: the valve command for every sample (SMC or PIVF), behind a safety guard.
 
-Event-driven: when sample k is complete — encoder and both pressures, the reference, and the
-estimate (SMC; any controller in lockstep), matched by ``frame_id`` — it runs the preset's
-controller (:class:`~barrel_ros.core.control.smc.SlidingModeController` or
+Event-driven: when sample k is complete — the estimate (which carries the sample as the
+observer measured it: encoder angle and gauge port pressures) and the reference, matched by
+``frame_id`` — it runs the preset's controller
+(:class:`~barrel_ros.core.control.smc.SlidingModeController` or
 :class:`~barrel_ros.core.control.pivf.PivfController`) and publishes the command
 (``/barrel/valve_command``, first: it is on the critical path) and its stamped copy with the
 controller internals (``/barrel/controller/state``, stamp and ``frame_id`` of sample k).
+Taking the sensor values from the estimate rather than from the sensor topics saves three
+deliveries and a wake-up per sample, and pairs each estimate with exactly the sample it came
+from.
 
 Safety (the same code faces the real rig):
 
-* A sample whose encoder or pressure is NaN/inf, a jump of more than ``safety.stale_periods``
-  in the sample index, or (real time) no sample for ``safety.stale_periods`` periods → 0 V,
-  ERROR on ``/diagnostics``, integrators zeroed. Control resumes only after
-  ``safety.recovery_samples`` consecutive valid samples (the observer re-initialised itself on
-  the first of them, by the same rule); until then each sample gets 0 V. While stale, 0 V is
-  re-sent every period. In lockstep, time stands still without samples, so there is no
-  staleness timer (the plant's lockstep timeout covers a stopped loop).
+* A sample whose encoder, pressure or estimate is NaN/inf (the observer publishes a NaN
+  estimate, with the measured values, for an invalid sensor sample), a jump of more than
+  ``safety.stale_periods`` in the sample index, or (real time) no sample for
+  ``safety.stale_periods`` periods → 0 V, ERROR on ``/diagnostics``, integrators zeroed. A
+  stopped encoder or pressure stream stops the observer's estimates, so it is seen here as a
+  stale sample stream. Control resumes only after ``safety.recovery_samples`` consecutive valid
+  samples (the observer re-initialised itself on the first of them, by the same rule); until
+  then each sample gets 0 V. While stale, 0 V is re-sent every period. In lockstep, time stands
+  still without samples, so there is no staleness timer (the plant's lockstep timeout covers a
+  stopped loop).
 * Soft angle limits: at or beyond ``safety.soft_max_angle`` a raising command (or at
   ``safety.soft_min_angle`` a lowering one) is replaced by 0 V, with a WARN.
 * At shutdown (real time) a last 0 V is sent.
@@ -30,7 +37,7 @@ import warnings
 from collections.abc import Callable
 
 from rclpy.duration import Duration
-from sensor_msgs.msg import FluidPressure, JointState
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from barrel_ros.core import contract
@@ -48,16 +55,16 @@ from barrel_ros.nodes.runtime import ERROR, OK, WARN
 
 USAGE = """usage: controller [--ros-args --params-file FILE -p name:=value ...]
 
-Controller node (SMC or PIVF). Subscribes to /barrel/encoder, /barrel/pressure_a,
-/barrel/pressure_b, /barrel/reference, /barrel/estimate; publishes /barrel/valve_command,
+Controller node (SMC or PIVF). Subscribes to /barrel/estimate (which carries the measured
+sample) and /barrel/reference; publishes /barrel/valve_command,
 /barrel/controller/state and /diagnostics. Parameters: controller (smc|pivf), preset, mode,
 rig_params, safety.stale_periods, safety.recovery_samples, safety.soft_min_angle,
 safety.soft_max_angle."""
 
 BUFFER = 64
-#: A decoded input message.
-Fields = wire.JointStateFields | wire.FluidPressureFields
-_ENC, _PA, _PB, _REF, _EST, _VERDICT = range(6)
+_REF, _EST, _VERDICT = range(3)
+#: Entries of the estimate: ξ̂1, ξ̂2, ξ̂3, d̂, then the measured angle, p1, p2.
+_EST_FIELDS = len(contract.ESTIMATE.fields)
 
 
 class ControllerNode(runtime.SuiteNode):
@@ -84,16 +91,12 @@ class ControllerNode(runtime.SuiteNode):
             preset.make_smc() if c.controller == 'smc' else preset.make_pivf())
         self.smc = isinstance(self.law, SlidingModeController)
         self.lockstep = c.mode == 'lockstep'
-        # PIVF needs no estimate, but in lockstep every per-sample stream is part of the
-        # handshake (the observer must never fall behind, or the run would not be repeatable).
-        self.need_estimate = self.smc or self.lockstep
-        self.atm = c.atmospheric
         self.guard = StreamGuard(s.stale_periods, c.sample_period)
         self.faulted = False
         self.valid_run = 0
         self.ran = False
-        # the five inputs of a sample, plus the verdict of its sensor check
-        self._slots = runtime.SampleSlots(6, BUFFER)
+        # the two inputs of a sample, plus the verdict of its sensor check
+        self._slots = runtime.SampleSlots(3, BUFFER)
         self.commands = 0
         self.zero_commands = 0
         self.soft_limited = 0
@@ -107,14 +110,9 @@ class ControllerNode(runtime.SuiteNode):
             JointState, contract.CONTROLLER_STATE.name,
             runtime.publisher_qos(contract.CONTROLLER_STATE, self.lockstep))
         subs = []
-        for topic, slot, mtype, decode in (
-                (contract.ENCODER, _ENC, JointState, cv.decode_joint_state),
-                (contract.PRESSURE_A, _PA, FluidPressure, cv.decode_fluid_pressure),
-                (contract.PRESSURE_B, _PB, FluidPressure, cv.decode_fluid_pressure),
-                (contract.REFERENCE, _REF, JointState, cv.decode_joint_state),
-                (contract.ESTIMATE, _EST, JointState, cv.decode_joint_state)):
+        for topic, slot in ((contract.REFERENCE, _REF), (contract.ESTIMATE, _EST)):
             subs.append((topic, self.create_subscription(
-                mtype, topic.name, self._slot_callback(slot, decode), runtime.sample_qos(topic),
+                JointState, topic.name, self._slot_callback(slot), runtime.sample_qos(topic),
                 raw=True)))
         self.diag = runtime.Diagnostics(self, 'barrel_ros/controller')
         self.setup_links(self.diag, [(contract.VALVE_COMMAND, self.pub_cmd),
@@ -132,52 +130,54 @@ class ControllerNode(runtime.SuiteNode):
             'last_sample': str(self._slots.done)}
 
     # ------------------------------------------------------------------ inputs
-    def _slot_callback(self, slot: int,
-                       decode: Callable[[bytes], Fields]) -> Callable[[bytes], None]:
+    def _slot_callback(self, slot: int) -> Callable[[bytes], None]:
         def callback(data: bytes) -> None:
             try:
-                msg = decode(data)
+                msg = cv.decode_joint_state(data)
             except wire.WireError as err:
-                self.diag.set(WARN, f'malformed message on input {slot} ({err}): dropped')
+                topic = (contract.REFERENCE if slot == _REF else contract.ESTIMATE).name
+                self.diag.set(WARN, f'malformed message on {topic} ({err}): dropped')
                 return
             self._take(msg, slot)
         return callback
 
-    def _take(self, msg: Fields, slot: int) -> None:
+    def _take(self, msg: wire.JointStateFields, slot: int) -> None:
         k = cv.index_of_text(msg.frame_id)
         entry = self._slots.put(k, slot, msg)
         if entry is None:
             return
         self.running = True
-        if entry[_ENC] is None or entry[_PA] is None or entry[_PB] is None:
+        est = entry[_EST]
+        if est is None:
             return
+        assert isinstance(est, wire.JointStateFields)
         if entry[_VERDICT] is None:
-            verdict = self._check_sensors(k, entry)
+            verdict = self._check_sample(k, est)
             entry[_VERDICT] = verdict
             if verdict == Verdict.INVALID or self.faulted:
                 self._slots.close(k)
-                enc = entry[_ENC]
-                assert isinstance(enc, wire.JointStateFields)
-                self._publish_zero(enc)
+                self._publish_zero(est)
                 return
-        if entry[_REF] is None or (self.need_estimate and entry[_EST] is None):
+        if entry[_REF] is None:
             return
         self._slots.close(k)
-        self._control(entry)
+        self._control(est, entry[_REF])
 
-    def _check_sensors(self, k: int, entry: list[object]) -> str:
-        enc, pa, pb = entry[_ENC], entry[_PA], entry[_PB]
-        assert isinstance(enc, wire.JointStateFields)
-        assert isinstance(pa, wire.FluidPressureFields)
-        assert isinstance(pb, wire.FluidPressureFields)
-        y = enc.position[0] if enc.position else math.nan
-        now = enc.stamp_ns * 1e-9 if self.lockstep else time.monotonic()
-        verdict = self.guard.sample(k, now, y, pa.fluid_pressure, pb.fluid_pressure)
+    def _check_sample(self, k: int, est: wire.JointStateFields) -> str:
+        values = est.position
+        now = est.stamp_ns * 1e-9 if self.lockstep else time.monotonic()
+        if len(values) < _EST_FIELDS:
+            verdict = self.guard.sample(k, now, math.nan)
+            detail = (f'{contract.ESTIMATE.name} has {len(values)} entries, not '
+                      f'{_EST_FIELDS} ({contract.ESTIMATE.field_names})')
+        else:
+            verdict = self.guard.sample(k, now, *values)
+            detail = (f'non-finite sample or estimate (y={values[4]}, p1={values[5]}, '
+                      f'p2={values[6]}, estimate={values[:4]})')
         if not self.lockstep:
             self._arm_stale_check(now)
         if verdict == Verdict.INVALID:
-            self._fault(f'sample {k}: non-finite encoder/pressure (y={y}, '
-                        f'pa={pa.fluid_pressure}, pb={pb.fluid_pressure}): 0 V')
+            self._fault(f'sample {k}: {detail}: 0 V')
         elif verdict == Verdict.RESTART:
             if self.ran and not self.faulted:
                 # a gap in the stream that the timer did not see (index jump)
@@ -228,39 +228,29 @@ class ControllerNode(runtime.SuiteNode):
             self.zero_commands += 1
 
     # ------------------------------------------------------------------ outputs
-    def _publish_zero(self, enc: wire.JointStateFields) -> None:
+    def _publish_zero(self, est: wire.JointStateFields) -> None:
         self.pub_cmd.publish(self._zero)
-        self.pub_state.publish(self._state.encode(enc.stamp_ns, enc.frame_id, (
+        self.pub_state.publish(self._state.encode(est.stamp_ns, est.frame_id, (
             0.0, math.nan, self.law.integral, 0.0)))
         self.zero_commands += 1
 
-    def _control(self, entry: list[object]) -> None:
-        enc, pa, pb, ref_msg, est_msg = entry[:_VERDICT]
-        assert isinstance(enc, wire.JointStateFields)
-        assert isinstance(pa, wire.FluidPressureFields)
-        assert isinstance(pb, wire.FluidPressureFields)
+    def _control(self, est_msg: wire.JointStateFields, ref_msg: object) -> None:
         assert isinstance(ref_msg, wire.JointStateFields)
         r = ref_msg.position
-        y = enc.position[0]
-        p1 = cv.gauge(pa.fluid_pressure, self.atm)
-        p2 = cv.gauge(pb.fluid_pressure, self.atm)
+        xi1, xi2, xi3, d_hat, y, p1, p2 = est_msg.position[:_EST_FIELDS]
         try:
             if len(r) < 4:
                 raise SignalError('reference message has fewer than 4 entries')
             ref = Reference(r[0], r[1], r[2], r[3])
             out: ControlOutput
             if isinstance(self.law, SlidingModeController):
-                assert isinstance(est_msg, wire.JointStateFields)
-                e = est_msg.position
-                if len(e) < 4:
-                    raise SignalError('estimate message has fewer than 4 entries')
-                est = Estimate(e[0], e[1], e[2], e[3], e[2] - e[3], False)
+                est = Estimate(xi1, xi2, xi3, d_hat, xi3 - d_hat, False)
                 out = self.law.update(ref, est, p1, p2)
             else:
                 out = self.law.update(ref, y)
         except SignalError as err:
-            self._fault(f'sample {enc.frame_id}: {err}: 0 V')
-            self._publish_zero(enc)
+            self._fault(f'sample {est_msg.frame_id}: {err}: 0 V')
+            self._publish_zero(est_msg)
             return
         u, limited = soft_limit(out.u, y, self.safety.soft_min_angle, self.safety.soft_max_angle)
         if limited:
@@ -272,7 +262,7 @@ class ControllerNode(runtime.SuiteNode):
         elif self.diag.level != OK:
             self.diag.set(OK, 'running')
         self.pub_cmd.publish(wire.encode_float64(u))
-        self.pub_state.publish(self._state.encode(enc.stamp_ns, enc.frame_id, (
+        self.pub_state.publish(self._state.encode(est_msg.stamp_ns, est_msg.frame_id, (
             u, out.s, self.law.integral, 1.0 if out.saturated else 0.0)))
         self.commands += 1
         if not self.ran:

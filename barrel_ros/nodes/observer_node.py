@@ -3,16 +3,20 @@
 Event-driven: when the encoder and both pressures of sample k (matched by ``frame_id``) have
 arrived, it updates the preset's :class:`~barrel_ros.core.control.observer.ExtendedStateObserver`
 (gauge pressures, as the core takes them) and publishes ``/barrel/estimate`` with the stamp and
-``frame_id`` of sample k.
+``frame_id`` of sample k: the estimate, then the measured angle and gauge pressures it used.
+The controller takes the sample from this message alone, so each sensor message reaches two
+readers (observer, recorder) rather than three, and the controller wakes once per sample.
 
 Safety (:class:`~barrel_ros.core.control.safety.StreamGuard`, the same rule as the controller's): a
-sample with a non-finite value gets no estimate and breaks the stream; after a break (also a
-jump of more than ``safety.stale_periods`` in the index, or as long a silence) the observer is
+sample with a non-finite value gets a NaN estimate (with the values as measured, so the
+controller sees them and commands 0 V) and breaks the stream; after a break (also a jump of more
+than ``safety.stale_periods`` in the index, or as long a silence) the observer is
 re-initialised from the next valid sample, as at start-up.
 """
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 import warnings
@@ -31,8 +35,9 @@ from barrel_ros.nodes.runtime import ERROR, OK, WARN
 USAGE = """usage: observer [--ros-args --params-file FILE -p name:=value ...]
 
 Extended state observer node. Subscribes to /barrel/encoder, /barrel/pressure_a,
-/barrel/pressure_b; publishes /barrel/estimate (per sample, same stamp and frame_id) and
-/diagnostics. Parameters: preset, rig_params, mode, safety.stale_periods."""
+/barrel/pressure_b; publishes /barrel/estimate (per sample, same stamp and frame_id: the
+estimate and the measured sample) and /diagnostics. Parameters: preset, rig_params, mode,
+safety.stale_periods."""
 
 #: A decoded sensor message.
 Fields = wire.JointStateFields | wire.FluidPressureFields
@@ -125,7 +130,10 @@ class ObserverNode(runtime.SuiteNode):
         if verdict == Verdict.INVALID:
             self.observer.reset()
             self.diag.set(ERROR, f'sample {k} has a non-finite value (y={y}, p1={p1}, p2={p2}): '
-                                 'no estimate; re-initialising on the next valid sample')
+                                 'NaN estimate; re-initialising on the next valid sample')
+            nan = math.nan
+            self.pub.publish(self._est.encode(enc.stamp_ns, enc.frame_id,
+                                              (nan, nan, nan, nan, y, p1, p2)))
             return
         if verdict == Verdict.RESTART:
             if self.estimates:
@@ -136,7 +144,7 @@ class ObserverNode(runtime.SuiteNode):
             self.diag.set(OK, 'running')
         est = self.observer.update(y, p1, p2)
         self.pub.publish(self._est.encode(enc.stamp_ns, enc.frame_id, (
-            est.position, est.velocity, est.acceleration, est.disturbance)))
+            est.position, est.velocity, est.acceleration, est.disturbance, y, p1, p2)))
         self.estimates += 1
         if self.estimates == 1:
             self.diag.set(OK, 'running')

@@ -309,9 +309,9 @@ class Diagnostics:
 # ---------------------------------------------------------------------------- node base
 #: Which nodes subscribe to each per-sample topic (the suite's wiring), for the start-up check.
 SUBSCRIBERS: dict[str, frozenset[str]] = {
-    contract.ENCODER.name: frozenset({'trajectory', 'observer', 'controller', 'recorder'}),
-    contract.PRESSURE_A.name: frozenset({'observer', 'controller', 'recorder'}),
-    contract.PRESSURE_B.name: frozenset({'observer', 'controller', 'recorder'}),
+    contract.ENCODER.name: frozenset({'trajectory', 'observer', 'recorder'}),
+    contract.PRESSURE_A.name: frozenset({'observer', 'recorder'}),
+    contract.PRESSURE_B.name: frozenset({'observer', 'recorder'}),
     contract.GROUND_TRUTH.name: frozenset({'recorder'}),
     contract.REFERENCE.name: frozenset({'controller', 'recorder'}),
     contract.ESTIMATE.name: frozenset({'controller', 'recorder'}),

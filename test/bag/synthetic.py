@@ -131,7 +131,8 @@ def write_bag(path: Path, run: Run, *, config: RunConfig | None = None,
                 o = estimate_offset
                 msgs.append((contract.ESTIMATE.name, stamp, encode.named_vector(
                     stamp, k, contract.ESTIMATE, (float(run.theta[i]) + o[0], 0.1 + o[1],
-                                                  o[2], 0.5 + o[3]))))
+                                                  o[2], 0.5 + o[3], float(run.theta[i]),
+                                                  float(run.pa[i]), float(run.pb[i])))))
             if k not in no_command:
                 delay = 0 if state_log_delay_ns is None else int(state_log_delay_ns[i])
                 sat = 1.0 if abs(run.u[i]) >= 10.0 else 0.0

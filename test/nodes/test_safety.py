@@ -4,7 +4,8 @@
   0 V within ``safety.stale_periods`` (+ scheduling slack) periods and only 0 V until the
   stream is back, raises ERROR on /diagnostics, and resumes control after
   ``safety.recovery_samples`` valid samples. A NaN encoder angle → 0 V for that sample and
-  the recovery samples, ERROR, then control again; the observer gives no estimate for it.
+  the recovery samples, ERROR, then control again; the observer's estimate for it is NaN and
+  carries the measured NaN (which is how the controller sees it).
 * The plant never integrates NaN/inf commands and clamps out-of-range ones to ±10 V
   (ground truth ``u_applied``), counts both on /diagnostics, and its watchdog holds 0 V when
   commands stop.
@@ -81,8 +82,12 @@ def test_stalled_and_nan_sensor_streams_command_zero_raise_error_and_recover(
     bad = list(range(n0, n0 + nan_len + RECOVERY - 1))
     assert all(u.get(k, 0.0) == 0.0 for k in bad), [u.get(k) for k in bad]
     assert any(u[k] != 0.0 for k in sorted(u) if k > bad[-1] + 1)
-    est = set(ros[contract.ESTIMATE.name].index.tolist())
-    assert not est & set(range(n0, n0 + nan_len))
+    est = ros[contract.ESTIMATE.name]
+    xi1 = dict(zip(est.index.tolist(), est.column('xi1').tolist(), strict=True))
+    theta = dict(zip(est.index.tolist(), est.column('theta_measured').tolist(), strict=True))
+    nan_samples = range(n0, n0 + nan_len)
+    assert all(k in xi1 and math.isnan(xi1[k]) and math.isnan(theta[k]) for k in nan_samples), \
+        'the observer must publish a NaN estimate with the measured NaN for an invalid sample'
     assert all(math.isfinite(v) for _, v in commands)
 
     status = diagnostics(bag)
