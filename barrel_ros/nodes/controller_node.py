@@ -110,10 +110,12 @@ class ControllerNode(runtime.SuiteNode):
             JointState, contract.CONTROLLER_STATE.name,
             runtime.publisher_qos(contract.CONTROLLER_STATE, self.lockstep))
         subs = []
+        # The references arrive in bursts, up to 50 samples ahead (the trajectory's preview):
+        # the reader keeps a join buffer's worth, so a burst never overwrites one unread.
         for topic, slot in ((contract.REFERENCE, _REF), (contract.ESTIMATE, _EST)):
             subs.append((topic, self.create_subscription(
-                JointState, topic.name, self._slot_callback(slot), runtime.sample_qos(topic),
-                raw=True)))
+                JointState, topic.name, self._slot_callback(slot),
+                cv.qos_profile(topic.qos, depth=BUFFER), raw=True)))
         self.diag = runtime.Diagnostics(self, 'barrel_ros/controller')
         self.setup_links(self.diag, [(contract.VALVE_COMMAND, self.pub_cmd),
                                      (contract.CONTROLLER_STATE, self.pub_state)], subs)

@@ -1,23 +1,32 @@
-"""``trajectory``: the reference for every encoder sample, and the run configuration.
+"""``trajectory``: the reference for every sample, published ahead, and the run configuration.
 
 At start-up it validates its trajectory (kind ``ptp``, ``sine`` or ``multisine`` and that kind's
 ``<kind>.*`` parameters, each declared from the core's spec with unit and range) and publishes
 the run configuration (:class:`~barrel_ros.core.loop.RunConfig` as JSON, latched) on
 ``/barrel/run_config``; the plant starts from it and the recorder records it.
 
-On the FIRST valid encoder sample once its links are matched (``suite_nodes``: with a real rig
-already streaming, references must not go out before the controller and recorder listen) it
-builds the trajectory to blend in from that angle, as the
-offline loop does; for every encoder sample k it publishes the reference at
-t = (k − k_first)·Ts with the stamp and ``frame_id`` of sample k. Samples with a non-finite
-angle get no reference (the controller commands 0 V for them). After the run's last sample
-(the run config's duration) it exits with status 0.
+On the FIRST valid encoder sample k0 once its links are matched (``suite_nodes``: with a real
+rig already streaming, references must not go out before the controller and recorder listen)
+it builds the trajectory to blend in from that angle, as the offline loop does. The reference of
+sample k is the trajectory at t = (k − k0)·Ts, published with ``frame_id`` k and stamped with
+the sample's planned time (the latest encoder stamp + the samples in between × Ts: exactly
+k·Ts in lockstep). The reference depends on nothing but k, so it is published **ahead**: the
+node keeps the references of the next ``preview`` samples beyond the latest encoder sample on
+the wire, refilling in bursts once fewer than half remain. The controller then never waits for
+this node, and a burst of references costs one wake-up of each reader instead of one per
+sample. In real time the node takes the encoder stream every ``poll_period`` (polled: it wakes
+100 times a second, not 500); in lockstep each encoder sample is an event.
+
+It exits with status 0 once it has seen the encoder sample of the run's last sample (the run
+config's duration), all references delivered.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
+import time
 from typing import Any
 
 from rclpy.duration import Duration
@@ -25,6 +34,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from barrel_ros.core import contract
+from barrel_ros.core.config import spec
 from barrel_ros.core.control.trajectory import TRAJECTORY_KINDS, Trajectory, make_trajectory
 from barrel_ros.core.loop import RunConfig
 from barrel_ros.nodes import conversions as cv
@@ -34,9 +44,33 @@ from barrel_ros.nodes.runtime import OK, WARN
 USAGE = """usage: trajectory [--ros-args --params-file FILE -p name:=value ...]
 
 Reference generator node. Subscribes to /barrel/encoder; publishes /barrel/reference (one per
-encoder sample, same stamp and frame_id), /barrel/run_config (latched JSON) and /diagnostics.
+sample, frame_id = its index, published `preview` samples ahead), /barrel/run_config (latched
+JSON) and /diagnostics.
 Parameters: trajectory (ptp|sine|multisine), ptp.*, sine.*, multisine.* (SI units), duration,
-controller, preset, seed, rig_params (recorded in the run config), exit_when_done."""
+controller, preset, seed, rig_params (recorded in the run config), exit_when_done, preview,
+poll_period."""
+
+#: Real time, before the first encoder sample: poll this often, so the first reference is late
+#: by at most this much [s].
+_FIRST_POLL = 0.001
+
+
+@dataclasses.dataclass(frozen=True)
+class TrajectorySettings:
+    """Numeric parameters of the trajectory node.
+
+    Attributes:
+        preview: References kept published beyond the latest encoder sample [samples].
+        poll_period: Real time: take the encoder stream this often [s].
+    """
+
+    preview: int = spec(20, 'samples', (2, 50), 'designed',
+                        'References kept published ahead of the latest encoder sample '
+                        '(refilled when fewer than half remain); at most 50, under the '
+                        "controller's 64-sample join buffer", integer=True)
+    poll_period: float = spec(0.01, 's', (0.001, 0.05), 'designed',
+                              'Real time: take the encoder stream this often; must stay under '
+                              'preview/2 samples')
 
 
 class TrajectoryNode(runtime.SuiteNode):
@@ -50,7 +84,7 @@ class TrajectoryNode(runtime.SuiteNode):
                     for kind, cls in TRAJECTORY_KINDS.items()}
         self.exit_when_done = runtime.declare_bool(
             self, 'exit_when_done', True,
-            'Exit (status 0) after the reference of the last sample of the run')
+            "Exit (status 0) once the encoder sample of the run's last sample arrived")
         self.params: dict[str, Any] = {k: list(v) if isinstance(v, tuple) else v
                                        for k, v in sections[c.trajectory].items()}
         self.config = RunConfig(
@@ -62,18 +96,35 @@ class TrajectoryNode(runtime.SuiteNode):
         duration = c.duration if c.duration > 0.0 else nominal.duration
         self.samples = round(duration / c.sample_period)
         self.ts = c.sample_period
+        self.settings = TrajectorySettings(**runtime.declare_section(self, TrajectorySettings))
+        self.lockstep = c.mode == 'lockstep'
+        if not self.lockstep and self.settings.poll_period >= self.settings.preview // 2 * self.ts:
+            msg = (f'trajectory: poll_period ({self.settings.poll_period:g} s) must be shorter '
+                   f'than preview/2 samples ({self.settings.preview // 2 * self.ts:g} s), or the '
+                   'controller would wait for references')
+            raise runtime.StartupError(msg)
+        self._ts_ns = round(self.ts * contract.NS)
         self.trajectory: Trajectory | None = None
         self.first_index = -1
-        self.last_index = -1
+        self.last_index = -1     # latest encoder sample seen
+        self.last_stamp = 0      # its stamp [ns]
+        self.published = -1      # latest sample index with a published reference
         self.skipped = 0
         self._ref = wire.NamedVectorEncoder(contract.REFERENCE.field_names)
         self.pub_ref = self.create_publisher(
             JointState, contract.REFERENCE.name,
-            runtime.publisher_qos(contract.REFERENCE, c.mode == 'lockstep'))
+            runtime.publisher_qos(contract.REFERENCE, self.lockstep))
         self.pub_cfg = self.create_publisher(String, contract.RUN_CONFIG.name,
                                              runtime.sample_qos(contract.RUN_CONFIG))
-        sub = self.create_subscription(JointState, contract.ENCODER.name, self._on_encoder,
-                                       runtime.sample_qos(contract.ENCODER), raw=True)
+        qos = runtime.sample_qos(contract.ENCODER)
+        if self.lockstep:
+            sub = self.create_subscription(JointState, contract.ENCODER.name,
+                                           self._on_encoder, qos, raw=True)
+            self._polled_encoder = None
+        else:
+            sub = self._polled_encoder = self.create_polled_subscription(
+                JointState, contract.ENCODER.name, qos)
+            self.deadline = time.monotonic() + _FIRST_POLL
         self.diag = runtime.Diagnostics(self, 'barrel_ros/trajectory')
         self.setup_links(self.diag, [(contract.REFERENCE, self.pub_ref),
                                      (contract.RUN_CONFIG, self.pub_cfg)],
@@ -82,28 +133,41 @@ class TrajectoryNode(runtime.SuiteNode):
         self.pub_cfg.publish(String(data=self.config.to_json()))
         self.diag.set(OK, f'{c.trajectory}: waiting for the first encoder sample',
                       publish_now=True)
-        self.get_logger().info(f'{c.trajectory}, {self.samples} samples; run config published')
+        self.get_logger().info(f'{c.trajectory}, {self.samples} samples, references '
+                               f'{self.settings.preview} samples ahead; run config published')
 
     def _refresh(self) -> None:
         self.diag.values = {'trajectory': self.common.trajectory,
                             'first_sample': str(self.first_index),
                             'last_sample': str(self.last_index),
+                            'published_to': str(self.published),
                             'samples': str(self.samples), 'skipped_invalid': str(self.skipped)}
+
+    def on_deadline(self, now: float) -> None:
+        """Real time: take the encoder samples that arrived, refill the references."""
+        assert self._polled_encoder is not None
+        self.deadline = now + (self.settings.poll_period if self.trajectory is not None
+                               else _FIRST_POLL)
+        for data, _ in runtime.take_all(self._polled_encoder):
+            self._on_encoder(data)
+            if self.exit_code is not None:
+                return
 
     def _on_encoder(self, data: bytes) -> None:
         try:
             msg = cv.decode_joint_state(data)
         except wire.WireError as err:
             self.skipped += 1
-            self.diag.set(WARN, f'malformed encoder message ({err}): no reference for it')
+            self.diag.set(WARN, f'malformed encoder message ({err}): skipped')
             return
         k = cv.index_of_text(msg.frame_id)
         values = msg.position
-        if k < 0 or not values or not _finite(values[0]):
-            self.skipped += 1
-            self.diag.set(WARN, f'encoder sample {k} is invalid: no reference for it')
-            return
+        valid = k >= 0 and bool(values) and _finite(values[0])
         if self.trajectory is None:
+            if not valid:
+                self.skipped += 1
+                self.diag.set(WARN, f'encoder sample {k} is invalid: waiting for a valid one')
+                return
             if self.suite_nodes and not self.ready:
                 return  # HIL: the rig streams already; start once our readers are matched
             self.trajectory = make_trajectory(self.common.trajectory, self.params,
@@ -111,15 +175,30 @@ class TrajectoryNode(runtime.SuiteNode):
             self.first_index = k
             self.running = True
             self.diag.set(OK, f'running from sample {k}')
-        n = k - self.first_index
-        if n < 0:
+        elif not valid:
+            self.skipped += 1  # its reference went out ahead; the controller sees the NaN
+            self.diag.set(WARN, f'encoder sample {k} is invalid')
+        if k <= self.last_index:
             return
-        ref = self.trajectory.sample(n * self.ts)
-        self.pub_ref.publish(self._ref.encode(msg.stamp_ns, msg.frame_id, (
-            ref.position, ref.velocity, ref.acceleration, ref.jerk)))
-        self.last_index = k
-        if self.exit_when_done and n + 1 >= self.samples:
+        self.last_index, self.last_stamp = k, msg.stamp_ns
+        self._refill()
+        if self.exit_when_done and k - self.first_index + 1 >= self.samples:
             self.finish(runtime.EXIT_OK, f'trajectory complete: {self.samples} samples')
+
+    def _refill(self) -> None:
+        """Publish references up to ``preview`` samples ahead once fewer than half remain."""
+        assert self.trajectory is not None
+        k, preview = self.last_index, self.settings.preview
+        if self.published - k >= preview // 2:
+            return
+        last = min(k + preview, self.first_index + self.samples - 1)
+        sample = self.trajectory.sample
+        for i in range(max(self.published + 1, k), last + 1):
+            ref = sample((i - self.first_index) * self.ts)
+            stamp = self.last_stamp + (i - k) * self._ts_ns
+            self.pub_ref.publish(self._ref.encode(stamp, str(i), (
+                ref.position, ref.velocity, ref.acceleration, ref.jerk)))
+        self.published = max(self.published, last)
 
     def on_shutdown(self) -> None:
         """Publish the final status; make sure the last reference was delivered."""
