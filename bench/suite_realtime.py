@@ -101,7 +101,7 @@ def _pct(x: npt.NDArray[np.floating[Any]], q: float) -> float:
     return float(np.percentile(x, q)) if x.size else float('nan')
 
 
-def realtime(duration: float, work: Path) -> dict[str, Any]:
+def realtime(duration: float, work: Path, launch_args: list[str]) -> dict[str, Any]:
     """Run the suite in real time and measure it."""
     bag = work / 'realtime'
     lat_file = work / 'latency.json'
@@ -111,7 +111,8 @@ def realtime(duration: float, work: Path) -> dict[str, Any]:
     logs = Path(f'{bag}.logs')
     proc = subprocess.Popen(
         ['bash', str(LAUNCH), '--mode', 'realtime', '--trajectory', 'sine', '--duration',
-         str(duration), '--bag', str(bag), '--params-file', str(params), '--no-summary'],
+         str(duration), '--bag', str(bag), '--params-file', str(params), '--no-summary',
+         *launch_args],
         env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         start_new_session=True)
     _wait_start(proc, logs / 'plant.log', 120)
@@ -151,13 +152,13 @@ def realtime(duration: float, work: Path) -> dict[str, Any]:
     }
 
 
-def lockstep(duration: float, work: Path) -> dict[str, Any]:
+def lockstep(duration: float, work: Path, launch_args: list[str]) -> dict[str, Any]:
     """Run the suite in lockstep and measure its throughput."""
     bag = work / 'lockstep'
     wall0 = time.monotonic()
     rc = subprocess.run(
         ['bash', str(LAUNCH), '--mode', 'lockstep', '--trajectory', 'sine', '--duration',
-         str(duration), '--bag', str(bag), '--no-summary'],
+         str(duration), '--bag', str(bag), '--no-summary', *launch_args],
         env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         start_new_session=True, check=False, timeout=duration * 20 + 120).returncode
     total = time.monotonic() - wall0
@@ -174,14 +175,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--duration', type=float, default=60.0, help='real-time run [s]')
     parser.add_argument('--lockstep-duration', type=float, default=20.0,
                         help='lockstep run [s of sim time]')
+    parser.add_argument('--rt-priority', type=int, default=0,
+                        help='run the control path under SCHED_FIFO with this priority '
+                             '(barrel_launch --rt-priority; 0 = normal scheduling)')
     parser.add_argument('--out', type=Path, help='also write the JSON here')
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix='barrel_bench_') as tmp:
         work = Path(tmp)
-        rt = realtime(args.duration, work)
-        ls = lockstep(args.lockstep_duration, work)
+        launch_args = ['--rt-priority', str(args.rt_priority)]
+        rt = realtime(args.duration, work, launch_args)
+        ls = lockstep(args.lockstep_duration, work, launch_args)
     report = {
         'machine': {'cpus': os.cpu_count(), 'load_avg_1m_at_end': os.getloadavg()[0]},
+        'scheduling': (f'SCHED_FIFO {args.rt_priority} for plant, observer, controller'
+                       if args.rt_priority else 'normal (SCHED_OTHER); recorder at nice 10'),
         'realtime': rt, 'lockstep': ls, 'targets': TARGETS,
         'meets': {
             'latency_p99_ms': rt['latency_ms']['p99'] <= TARGETS['latency_p99_ms'],

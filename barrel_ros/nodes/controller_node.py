@@ -135,7 +135,7 @@ class ControllerNode(runtime.SuiteNode):
     def _slot_callback(self, slot: int) -> Callable[[bytes], None]:
         def callback(data: bytes) -> None:
             try:
-                msg = cv.decode_joint_state(data)
+                msg = cv.decode_joint_positions(data)
             except wire.WireError as err:
                 topic = (contract.REFERENCE if slot == _REF else contract.ESTIMATE).name
                 self.diag.set(WARN, f'malformed message on {topic} ({err}): dropped')
@@ -143,7 +143,7 @@ class ControllerNode(runtime.SuiteNode):
             self._take(msg, slot)
         return callback
 
-    def _take(self, msg: wire.JointStateFields, slot: int) -> None:
+    def _take(self, msg: wire.JointPositions, slot: int) -> None:
         k = cv.index_of_text(msg.frame_id)
         entry = self._slots.put(k, slot, msg)
         if entry is None:
@@ -152,7 +152,7 @@ class ControllerNode(runtime.SuiteNode):
         est = entry[_EST]
         if est is None:
             return
-        assert isinstance(est, wire.JointStateFields)
+        assert isinstance(est, wire.JointPositions)
         if entry[_VERDICT] is None:
             verdict = self._check_sample(k, est)
             entry[_VERDICT] = verdict
@@ -165,7 +165,7 @@ class ControllerNode(runtime.SuiteNode):
         self._slots.close(k)
         self._control(est, entry[_REF])
 
-    def _check_sample(self, k: int, est: wire.JointStateFields) -> str:
+    def _check_sample(self, k: int, est: wire.JointPositions) -> str:
         values = est.position
         now = est.stamp_ns * 1e-9 if self.lockstep else time.monotonic()
         if len(values) < _EST_FIELDS:
@@ -230,14 +230,14 @@ class ControllerNode(runtime.SuiteNode):
             self.zero_commands += 1
 
     # ------------------------------------------------------------------ outputs
-    def _publish_zero(self, est: wire.JointStateFields) -> None:
+    def _publish_zero(self, est: wire.JointPositions) -> None:
         self.pub_cmd.publish(self._zero)
         self.pub_state.publish(self._state.encode(est.stamp_ns, est.frame_id, (
             0.0, math.nan, self.law.integral, 0.0)))
         self.zero_commands += 1
 
-    def _control(self, est_msg: wire.JointStateFields, ref_msg: object) -> None:
-        assert isinstance(ref_msg, wire.JointStateFields)
+    def _control(self, est_msg: wire.JointPositions, ref_msg: object) -> None:
+        assert isinstance(ref_msg, wire.JointPositions)
         r = ref_msg.position
         xi1, xi2, xi3, d_hat, y, p1, p2 = est_msg.position[:_EST_FIELDS]
         try:

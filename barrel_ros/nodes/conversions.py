@@ -133,6 +133,20 @@ def decode_joint_state(data: bytes) -> wire.JointStateFields:
                                      tuple(msg.position), tuple(msg.velocity), tuple(msg.effort))
 
 
+def decode_joint_positions(data: bytes) -> wire.JointPositions:
+    """Stamp, frame_id and positions of a raw ``sensor_msgs/JointState`` (the hot path).
+
+    Raises:
+        wire.WireError: If the bytes are malformed.
+    """
+    try:
+        return wire.decode_joint_positions(data)
+    except wire.UnsupportedEncodingError:
+        msg = deserialize_message(data, JointState)
+        return wire.JointPositions(stamp_of(msg.header), msg.header.frame_id,
+                                   tuple(msg.position))
+
+
 def decode_fluid_pressure(data: bytes) -> wire.FluidPressureFields:
     """The fields of a raw ``sensor_msgs/FluidPressure``.
 

@@ -40,7 +40,7 @@ estimate and the measured sample) and /diagnostics. Parameters: preset, rig_para
 safety.stale_periods."""
 
 #: A decoded sensor message.
-Fields = wire.JointStateFields | wire.FluidPressureFields
+Fields = wire.JointPositions | wire.FluidPressureFields
 #: Samples kept while waiting for the rest of a sample's messages.
 BUFFER = 64
 
@@ -70,7 +70,7 @@ class ObserverNode(runtime.SuiteNode):
             JointState, contract.ESTIMATE.name,
             runtime.publisher_qos(contract.ESTIMATE, c.mode == 'lockstep'))
         inputs: tuple[tuple[contract.Topic, type, Callable[[bytes], Fields]], ...] = (
-            (contract.ENCODER, JointState, cv.decode_joint_state),
+            (contract.ENCODER, JointState, cv.decode_joint_positions),
             (contract.PRESSURE_A, FluidPressure, cv.decode_fluid_pressure),
             (contract.PRESSURE_B, FluidPressure, cv.decode_fluid_pressure))
         subs = [(topic, self.create_subscription(
@@ -89,7 +89,7 @@ class ObserverNode(runtime.SuiteNode):
                             'invalid_samples': str(self.guard.invalid_samples),
                             'last_sample': str(self._slots.done)}
 
-    def _now(self, msg: wire.JointStateFields | None) -> float:
+    def _now(self, msg: wire.JointPositions | None) -> float:
         # Lockstep: the sample's own time (deterministic); real time: the steady clock.
         if self.lockstep and msg is not None:
             return msg.stamp_ns * 1e-9
@@ -116,12 +116,12 @@ class ObserverNode(runtime.SuiteNode):
             return
         self._slots.close(k)
         enc, pa, pb = entry
-        assert isinstance(enc, wire.JointStateFields)
+        assert isinstance(enc, wire.JointPositions)
         assert isinstance(pa, wire.FluidPressureFields)
         assert isinstance(pb, wire.FluidPressureFields)
         self._process(k, enc, pa, pb)
 
-    def _process(self, k: int, enc: wire.JointStateFields, pa: wire.FluidPressureFields,
+    def _process(self, k: int, enc: wire.JointPositions, pa: wire.FluidPressureFields,
                  pb: wire.FluidPressureFields) -> None:
         y = float(enc.position[0]) if len(enc.position) else float('nan')
         p1 = cv.gauge(float(pa.fluid_pressure), self.atm)

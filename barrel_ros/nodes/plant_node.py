@@ -391,7 +391,7 @@ class PlantNode(runtime.SuiteNode):
     # ------------------------------------------------------------------ benchmark probe
     def _on_state(self, data: bytes) -> None:
         try:
-            msg = cv.decode_joint_state(data)
+            msg = cv.decode_joint_positions(data)
         except wire.WireError:
             return
         k = cv.index_of_text(msg.frame_id)

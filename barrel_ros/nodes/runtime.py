@@ -24,6 +24,7 @@ its bag), and only then is the node destroyed and rclpy shut down. No spin threa
 from __future__ import annotations
 
 import dataclasses
+import gc
 import math
 import os
 import signal
@@ -540,6 +541,12 @@ def run(factory: Callable[[], SuiteNode], *, usage: str, argv: Sequence[str] | N
             return EXIT_CONFIG
         executor = make_executor(os.environ.get('BARREL_ROS_EXECUTOR', executor_kind))
         executor.add_node(node)
+        # Everything built so far (rclpy, numpy, numba's compiled kernels, the node) lives for
+        # the whole run: take it out of the cyclic collector's sight, so that a full collection
+        # scans only what the loop allocates — a few µs instead of tens of milliseconds with the
+        # plant's compiled kernel loaded, a stall no 2 ms loop can absorb.
+        gc.collect()
+        gc.freeze()
         node.get_logger().info('started')
         try:
             while not stop and node.exit_code is None and ok():

@@ -35,11 +35,18 @@ from std_msgs.msg import String
 
 from barrel_ros.core import contract
 from barrel_ros.core.config import spec
-from barrel_ros.core.control.trajectory import TRAJECTORY_KINDS, Trajectory, make_trajectory
+from barrel_ros.core.control.trajectory import (
+    TRAJECTORY_KINDS,
+    Trajectory,
+    TrajectoryLimits,
+    check_trajectory,
+    make_trajectory,
+)
+from barrel_ros.core.errors import ParameterError, TrajectoryError
 from barrel_ros.core.loop import RunConfig
 from barrel_ros.nodes import conversions as cv
 from barrel_ros.nodes import runtime, wire
-from barrel_ros.nodes.runtime import OK, WARN
+from barrel_ros.nodes.runtime import ERROR, OK, WARN
 
 USAGE = """usage: trajectory [--ros-args --params-file FILE -p name:=value ...]
 
@@ -109,6 +116,8 @@ class TrajectoryNode(runtime.SuiteNode):
         self.last_index = -1     # latest encoder sample seen
         self.last_stamp = 0      # its stamp [ns]
         self.published = -1      # latest sample index with a published reference
+        self._limits = TrajectoryLimits()
+        self._check_rest: float | None = None  # start [s] of the part still to check
         self.skipped = 0
         self._ref = wire.NamedVectorEncoder(contract.REFERENCE.field_names)
         self.pub_ref = self.create_publisher(
@@ -154,8 +163,10 @@ class TrajectoryNode(runtime.SuiteNode):
                 return
 
     def _on_encoder(self, data: bytes) -> None:
+        if self.exit_code is not None:
+            return  # finished (or failed): publish nothing more
         try:
-            msg = cv.decode_joint_state(data)
+            msg = cv.decode_joint_positions(data)
         except wire.WireError as err:
             self.skipped += 1
             self.diag.set(WARN, f'malformed encoder message ({err}): skipped')
@@ -170,11 +181,9 @@ class TrajectoryNode(runtime.SuiteNode):
                 return
             if self.suite_nodes and not self.ready:
                 return  # HIL: the rig streams already; start once our readers are matched
-            self.trajectory = make_trajectory(self.common.trajectory, self.params,
-                                              initial_angle=values[0])
-            self.first_index = k
-            self.running = True
-            self.diag.set(OK, f'running from sample {k}')
+            self._start(k, values[0])
+            if self.trajectory is None:
+                return
         elif not valid:
             self.skipped += 1  # its reference went out ahead; the controller sees the NaN
             self.diag.set(WARN, f'encoder sample {k} is invalid')
@@ -182,8 +191,36 @@ class TrajectoryNode(runtime.SuiteNode):
             return
         self.last_index, self.last_stamp = k, msg.stamp_ns
         self._refill()
+        if self._check_rest is not None:
+            self._finish_check()
         if self.exit_when_done and k - self.first_index + 1 >= self.samples:
             self.finish(runtime.EXIT_OK, f'trajectory complete: {self.samples} samples')
+
+    def _start(self, k: int, angle: float) -> None:
+        """Build the trajectory from the first sample's angle, checked before it is published.
+
+        A full feasibility scan takes 20–35 ms here, longer than a sample. So the first
+        ``preview`` samples are checked and published at once, and the rest is checked while
+        they are on the wire (``preview`` ≥ 20 samples = 40 ms): no reference leaves this node
+        before its part of the trajectory passed the check, and an infeasible run stops within
+        ``preview`` samples of its start, having followed only the checked beginning of the
+        blend-in from rest.
+        """
+        name = self.common.trajectory
+        try:
+            traj = make_trajectory(name, self.params, initial_angle=angle, check=False)
+            head = (self.settings.preview + 1) * self.ts
+            check_trajectory(traj, self._limits, name, stop=head)
+        except (TrajectoryError, ParameterError) as err:
+            self.finish(runtime.EXIT_FAILURE, f'trajectory from the first sample {k} '
+                                              f'({math.degrees(angle):.3f}°): {err}')
+            return
+        self.trajectory = traj
+        self.first_index = k
+        self.last_index, self.last_stamp = k - 1, 0  # _on_encoder sets them for k
+        self.running = True
+        self.diag.set(OK, f'running from sample {k}')
+        self._check_rest = head
 
     def _refill(self) -> None:
         """Publish references up to ``preview`` samples ahead once fewer than half remain."""
@@ -199,6 +236,20 @@ class TrajectoryNode(runtime.SuiteNode):
             self.pub_ref.publish(self._ref.encode(stamp, str(i), (
                 ref.position, ref.velocity, ref.acceleration, ref.jerk)))
         self.published = max(self.published, last)
+
+    def _finish_check(self) -> None:
+        """Check the rest of the trajectory (after the first burst went out)."""
+        assert self.trajectory is not None
+        assert self._check_rest is not None
+        start, self._check_rest = self._check_rest, None
+        name = self.common.trajectory
+        try:
+            check_trajectory(self.trajectory, self._limits, name, start=start)
+        except TrajectoryError as err:
+            self.diag.set(ERROR, f'infeasible trajectory: {err}')
+            self.finish(runtime.EXIT_FAILURE, f'trajectory from sample {self.first_index}: '
+                                              f'{err}; no reference published past sample '
+                                              f'{self.published}')
 
     def on_shutdown(self) -> None:
         """Publish the final status; make sure the last reference was delivered."""

@@ -68,6 +68,14 @@ class JointStateFields(NamedTuple):
     effort: tuple[float, ...]
 
 
+class JointPositions(NamedTuple):
+    """The part of a ``sensor_msgs/JointState`` the nodes use: stamp [ns], frame_id, position."""
+
+    stamp_ns: int
+    frame_id: str
+    position: tuple[float, ...]
+
+
 class FluidPressureFields(NamedTuple):
     """A decoded ``sensor_msgs/FluidPressure`` (stamp in integer ns, pressure in Pa absolute)."""
 
@@ -252,6 +260,32 @@ def decode_joint_state(data: bytes) -> JointStateFields:
     velocity, off = _read_doubles(data, off, c, 'velocity')
     effort, off = _read_doubles(data, off, c, 'effort')
     return JointStateFields(stamp, frame_id, tuple(names), position, velocity, effort)
+
+
+def decode_joint_positions(data: bytes) -> JointPositions:
+    """Decode the stamp, frame_id and ``position`` of a ``sensor_msgs/JointState``.
+
+    The per-sample hot path: the names are stepped over, not decoded (the contract fixes their
+    order), and velocity and effort are not read.
+
+    Raises:
+        UnsupportedEncodingError: If the encapsulation is not XCDR1.
+        WireError: If the bytes are truncated or malformed.
+    """
+    c = _codec(data)
+    stamp, frame_id, off = _read_header(data, c)
+    count, off = _read_count(data, off, c, 'name')
+    u32 = c['u32'].unpack_from
+    size = len(data)
+    for i in range(count):
+        off += (-(off - _ORIGIN)) % 4
+        if off + 4 > size:
+            _need(data, off + 4, f'name[{i}]')
+        off += 4 + u32(data, off)[0]
+    if off > size:
+        _need(data, off, 'name')
+    position, _ = _read_doubles(data, off, c, 'position')
+    return JointPositions(stamp, frame_id, position)
 
 
 def decode_fluid_pressure(data: bytes) -> FluidPressureFields:

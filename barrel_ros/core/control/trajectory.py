@@ -257,13 +257,16 @@ class PointToPoint(_Blended):
         *,
         initial_angle: float | None = None,
         limits: TrajectoryLimits | None = None,
+        check: bool = True,
     ) -> None:
-        """Build and check the trajectory.
+        """Build and (unless ``check`` is false) check the trajectory.
 
         Args:
             params: Timing and angles.
             initial_angle: Rig angle at t = 0 [rad]; ``None`` means ``params.start``.
             limits: Feasibility limits; ``None`` means the defaults.
+            check: Scan the whole trajectory against ``limits`` (false: the caller does,
+                with :func:`check_trajectory`).
 
         Raises:
             TrajectoryError: If an angle or the peak speed is outside ``limits``.
@@ -277,7 +280,8 @@ class PointToPoint(_Blended):
         self._t3 = self._t2 + p.dwell
         self._t4 = self._t3 + p.return_time
         self._duration = self._t4 + p.final_dwell
-        check_trajectory(self, limits or TrajectoryLimits(), 'ptp')
+        if check:
+            check_trajectory(self, limits or TrajectoryLimits(), 'ptp')
 
     @property
     def duration(self) -> float:
@@ -314,8 +318,9 @@ class SumOfSines(_Blended):
         initial_angle: float | None = None,
         limits: TrajectoryLimits | None = None,
         name: str = 'sine',
+        check: bool = True,
     ) -> None:
-        """Build and check the trajectory.
+        """Build and (unless ``check`` is false) check the trajectory.
 
         Args:
             offset: Mean angle [rad].
@@ -325,6 +330,8 @@ class SumOfSines(_Blended):
             initial_angle: Rig angle at t = 0 [rad]; ``None`` means the nominal f(0).
             limits: Feasibility limits; ``None`` means the defaults.
             name: Key used in error messages.
+            check: Scan the whole trajectory against ``limits`` (false: the caller does,
+                with :func:`check_trajectory`).
 
         Raises:
             TrajectoryError: If an angle or the peak speed is outside ``limits``.
@@ -334,7 +341,8 @@ class SumOfSines(_Blended):
         self._duration = duration
         theta0 = self._nominal(0.0).position if initial_angle is None else initial_angle
         super().__init__(initial_angle=theta0, blend_time=blend_time)
-        check_trajectory(self, limits or TrajectoryLimits(), name)
+        if check:
+            check_trajectory(self, limits or TrajectoryLimits(), name)
 
     @property
     def duration(self) -> float:
@@ -353,8 +361,19 @@ class SumOfSines(_Blended):
         return Reference(x, v, a, j)
 
 
-def check_trajectory(traj: Trajectory, limits: TrajectoryLimits, name: str) -> None:
-    """Scan ``traj`` every :data:`CHECK_STEP` over its duration against ``limits``.
+def check_trajectory(traj: Trajectory, limits: TrajectoryLimits, name: str, *,
+                     start: float = 0.0, stop: float | None = None) -> None:
+    """Scan ``traj`` every :data:`CHECK_STEP` over [start, stop] against ``limits``.
+
+    The same grid whatever the span (``t = i·duration/n``), so checking a trajectory in pieces
+    checks exactly the instants one full scan does.
+
+    Args:
+        traj: The trajectory.
+        limits: Feasibility limits.
+        name: Key used in error messages.
+        start: First instant to check [s].
+        stop: Last instant to check [s] (``None``: the end).
 
     Raises:
         TrajectoryError: Naming ``name``, the offending value in degrees and the limit.
@@ -367,7 +386,10 @@ def check_trajectory(traj: Trajectory, limits: TrajectoryLimits, name: str) -> N
         raise TrajectoryError(msg)
     n = max(1, math.ceil(traj.duration / CHECK_STEP))
     fast: tuple[float, float] | None = None
-    for i in range(n + 1):
+    step = traj.duration / n
+    first = max(0, math.ceil(start / step - 1e-9))
+    last = n if stop is None else min(n, math.floor(stop / step + 1e-9))
+    for i in range(first, last + 1):
         t = i * traj.duration / n
         ref = traj.sample(t)
         if not lo <= ref.position <= hi:
@@ -417,6 +439,7 @@ def make_trajectory(
     *,
     initial_angle: float | None = None,
     limits: TrajectoryLimits | Mapping[str, object] | None = None,
+    check: bool = True,
 ) -> PointToPoint | SumOfSines:
     """Build a trajectory of ``kind`` ('ptp', 'sine' or 'multisine').
 
@@ -427,6 +450,8 @@ def make_trajectory(
         initial_angle: Rig angle at t = 0 [rad] to blend in from; ``None`` starts at the
             reference's own start.
         limits: Feasibility limits (dataclass or mapping); ``None`` for the defaults.
+        check: Scan the whole trajectory against the limits now (false: the caller checks it,
+            in pieces, with :func:`check_trajectory` before using each piece).
 
     Returns:
         The trajectory.
@@ -452,16 +477,16 @@ def make_trajectory(
         msg = f'{kind}: expected {cls.__name__} or a mapping, got {type(params).__name__}'
         raise TrajectoryError(msg)
     if isinstance(built, PtpParams):
-        return PointToPoint(built, initial_angle=initial_angle, limits=lim)
+        return PointToPoint(built, initial_angle=initial_angle, limits=lim, check=check)
     if isinstance(built, SineParams):
         return SumOfSines(
             built.offset, ((built.amplitude, built.omega, built.phase),),
             duration=built.duration, blend_time=built.blend_time,
-            initial_angle=initial_angle, limits=lim, name=kind,
+            initial_angle=initial_angle, limits=lim, name=kind, check=check,
         )
     assert isinstance(built, MultiSineParams)
     comps = tuple(zip(built.amplitudes, built.omegas, built.phases, strict=True))
     return SumOfSines(
         built.offset, comps, duration=built.duration, blend_time=built.blend_time,
-        initial_angle=initial_angle, limits=lim, name=kind,
+        initial_angle=initial_angle, limits=lim, name=kind, check=check,
     )

@@ -2,6 +2,7 @@ import math
 
 import pytest
 
+from barrel_ros.core.control import trajectory as tr
 from barrel_ros.core.control.trajectory import (
     PtpParams,
     Reference,
@@ -186,3 +187,36 @@ def test_peak_values_of_the_paper_sine_after_blend():
     w = 0.5 * math.pi
     assert peak.velocity == pytest.approx(6 * DEG * w, rel=1e-6)
     assert peak.jerk == pytest.approx(6 * DEG * w**3, rel=1e-6)
+
+
+def test_checking_a_trajectory_in_pieces_scans_the_instants_of_one_full_scan() -> None:
+    seen: list[float] = []
+
+    class Probe:
+        initial_angle = 0.5
+        duration = 0.1
+
+        def sample(self, t: float) -> tr.Reference:
+            seen.append(t)
+            return tr.Reference(0.5, 0.0, 0.0, 0.0)
+
+    limits = tr.TrajectoryLimits()
+    tr.check_trajectory(Probe(), limits, 'probe')
+    full = list(seen)
+    seen.clear()
+    tr.check_trajectory(Probe(), limits, 'probe', stop=0.0405)
+    tr.check_trajectory(Probe(), limits, 'probe', start=0.0405)
+    assert seen == full
+
+
+def test_an_unchecked_infeasible_trajectory_fails_in_the_piece_that_leaves_the_range() -> None:
+    # a sine whose amplitude takes it past the 75° stop: unchecked it builds; the check of its
+    # blend-in start passes and the rest raises, naming the instant
+    params = {'offset': {'value': 60.0, 'unit': 'deg'}, 'amplitude': {'value': 20.0, 'unit': 'deg'}}
+    with pytest.raises(TrajectoryError):
+        tr.make_trajectory('sine', params)
+    traj = tr.make_trajectory('sine', params, initial_angle=math.radians(60.0), check=False)
+    limits = tr.TrajectoryLimits()
+    tr.check_trajectory(traj, limits, 'sine', stop=0.042)
+    with pytest.raises(TrajectoryError, match='outside the rig range'):
+        tr.check_trajectory(traj, limits, 'sine', start=0.042)
