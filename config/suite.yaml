@@ -53,14 +53,22 @@ plant:
     # Wait after every subscriber is matched before sample 0 [0, 60] s
     start_settle: 0.2
     # Lockstep: publish /clock every this many samples [1, 1000] samples
-    clock_every: 10
+    clock_every: 50
     # /diagnostics period [0.05, 60] s
     diagnostics_period: 1.0
 
 trajectory:
   ros__parameters:
-    # Exit (status 0) after the reference of the last sample of the run
+    # Exit (status 0) once the encoder sample of the run's last sample arrived
     exit_when_done: true
+    # References kept published ahead of the latest encoder sample (refilled when fewer
+    # than half remain) [2, 50] samples
+    preview: 20
+    # Real time: take the encoder stream this often; must stay under preview/2 samples
+    # [0.001, 0.05] s
+    poll_period: 0.01
+    # Lockstep: take the encoder stream this often (wall clock) [0.0005, 0.05] s
+    lockstep_poll_period: 0.002
     ptp:
       # Start angle [-3.14159, 3.14159] rad
       start: 0.3490658503988659
@@ -112,6 +120,8 @@ recorder:
     # `-p bag:=...` on the command line, so an empty value here would hide it.
     # Close the pending MCAP chunk this often (wall clock) [0.05, 60] s
     flush_period: 1.0
+    # Take and write what DDS has queued this often (wall clock) [0.001, 1] s
+    batch_period: 0.02
     # On stop: keep recording until no sample or command arrived for this long [0.01, 10] s
     drain_quiet: 0.3
     # On stop: longest time spent draining [0, 600] s

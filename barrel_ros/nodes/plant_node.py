@@ -96,7 +96,7 @@ class PlantSettings:
                                 'Longest wait for the run config and the other nodes')
     start_settle: float = spec(0.2, 's', (0.0, 60.0), 'designed',
                                'Wait after every subscriber is matched before sample 0')
-    clock_every: int = spec(10, 'samples', (1, 1000), 'designed',
+    clock_every: int = spec(50, 'samples', (1, 1000), 'designed',
                             'Lockstep: publish /clock every this many samples', integer=True)
     diagnostics_period: float = spec(1.0, 's', (0.05, 60.0), 'designed',
                                      '/diagnostics period')

@@ -14,8 +14,10 @@ k·Ts in lockstep). The reference depends on nothing but k, so it is published *
 node keeps the references of the next ``preview`` samples beyond the latest encoder sample on
 the wire, refilling in bursts once fewer than half remain. The controller then never waits for
 this node, and a burst of references costs one wake-up of each reader instead of one per
-sample. In real time the node takes the encoder stream every ``poll_period`` (polled: it wakes
-100 times a second, not 500); in lockstep each encoder sample is an event.
+sample. The node takes the encoder stream every ``poll_period`` (``lockstep_poll_period`` in
+lockstep, where samples come faster than real time): polled, it wakes 100 times a second
+instead of once per sample. (In lockstep a late reference only slows the run down: the
+controller waits for it, the plant for the command, and the data stay the same.)
 
 It exits with status 0 once it has seen the encoder sample of the run's last sample (the run
 config's duration), all references delivered.
@@ -57,8 +59,8 @@ Parameters: trajectory (ptp|sine|multisine), ptp.*, sine.*, multisine.* (SI unit
 controller, preset, seed, rig_params (recorded in the run config), exit_when_done, preview,
 poll_period."""
 
-#: Real time, before the first encoder sample: poll this often, so the first reference is late
-#: by at most this much [s].
+#: Before the first encoder sample: poll this often, so the first reference is late by at most
+#: this much [s].
 _FIRST_POLL = 0.001
 
 
@@ -69,6 +71,7 @@ class TrajectorySettings:
     Attributes:
         preview: References kept published beyond the latest encoder sample [samples].
         poll_period: Real time: take the encoder stream this often [s].
+        lockstep_poll_period: Lockstep: take the encoder stream this often [s, wall clock].
     """
 
     preview: int = spec(20, 'samples', (2, 50), 'designed',
@@ -78,6 +81,9 @@ class TrajectorySettings:
     poll_period: float = spec(0.01, 's', (0.001, 0.05), 'designed',
                               'Real time: take the encoder stream this often; must stay under '
                               'preview/2 samples')
+    lockstep_poll_period: float = spec(0.002, 's', (0.0005, 0.05), 'designed',
+                                       'Lockstep: take the encoder stream this often (wall '
+                                       'clock)')
 
 
 class TrajectoryNode(runtime.SuiteNode):
@@ -125,15 +131,13 @@ class TrajectoryNode(runtime.SuiteNode):
             runtime.publisher_qos(contract.REFERENCE, self.lockstep))
         self.pub_cfg = self.create_publisher(String, contract.RUN_CONFIG.name,
                                              runtime.sample_qos(contract.RUN_CONFIG))
-        qos = runtime.sample_qos(contract.ENCODER)
-        if self.lockstep:
-            sub = self.create_subscription(JointState, contract.ENCODER.name,
-                                           self._on_encoder, qos, raw=True)
-            self._polled_encoder = None
-        else:
-            sub = self._polled_encoder = self.create_polled_subscription(
-                JointState, contract.ENCODER.name, qos)
-            self.deadline = time.monotonic() + _FIRST_POLL
+        # deep enough for the samples of one poll period, in lockstep too
+        qos = cv.qos_profile(contract.ENCODER.qos, depth=runtime.LOCKSTEP_DEPTH)
+        sub = self._encoder = self.create_polled_subscription(JointState, contract.ENCODER.name,
+                                                              qos)
+        self._poll = (self.settings.lockstep_poll_period if self.lockstep
+                      else self.settings.poll_period)
+        self.deadline = time.monotonic() + _FIRST_POLL
         self.diag = runtime.Diagnostics(self, 'barrel_ros/trajectory')
         self.setup_links(self.diag, [(contract.REFERENCE, self.pub_ref),
                                      (contract.RUN_CONFIG, self.pub_cfg)],
@@ -153,11 +157,9 @@ class TrajectoryNode(runtime.SuiteNode):
                             'samples': str(self.samples), 'skipped_invalid': str(self.skipped)}
 
     def on_deadline(self, now: float) -> None:
-        """Real time: take the encoder samples that arrived, refill the references."""
-        assert self._polled_encoder is not None
-        self.deadline = now + (self.settings.poll_period if self.trajectory is not None
-                               else _FIRST_POLL)
-        for data, _ in runtime.take_all(self._polled_encoder):
+        """Take the encoder samples that arrived, refill the references."""
+        self.deadline = now + (self._poll if self.trajectory is not None else _FIRST_POLL)
+        for data, _ in runtime.take_all(self._encoder):
             self._on_encoder(data)
             if self.exit_code is not None:
                 return
