@@ -5,12 +5,14 @@ One table, shared by the offline closed loop (which writes bags directly) and th
 types and QoS. Message types are named here as strings; the core imports none of them.
 
 **Alignment by sample.** Every stream that belongs to a 2 ms sample k carries a
-``std_msgs/Header`` whose ``stamp`` is the time of sample k as the plant stamped its encoder
-message (``k·Ts`` exactly in lockstep and offline runs; the plant's clock in real time). Nodes
-downstream copy that stamp into what they derive from the sample (reference, estimate,
-controller state), so joining streams on equal stamps aligns them exactly by sample; and
-``header.frame_id`` holds the sample index ``k`` as decimal text, so even wall-clock stamps align
-without arithmetic. The valve command the hardware takes is a bare ``std_msgs/Float64``; its
+``std_msgs/Header`` whose ``frame_id`` holds the sample index ``k`` as decimal text — the join
+key — and whose ``stamp`` is the time of sample k as the plant stamped its encoder message
+(``k·Ts`` exactly in lockstep and offline runs; the plant's clock in real time). Nodes
+downstream copy that stamp into what they derive from the sample (estimate, controller state).
+The reference depends only on k, so the trajectory publishes it ahead of its sample, stamped
+with the sample's planned time: ``k·Ts`` exactly in lockstep and offline runs, in real time the
+latest encoder stamp plus the samples in between × Ts (within the plant's jitter of the
+encoder's own stamp). The valve command the hardware takes is a bare ``std_msgs/Float64``; its
 stamped copy, with the stamp of the sample it was computed from, is the ``u`` entry of
 ``/barrel/controller/state``.
 
@@ -119,7 +121,8 @@ VALVE_COMMAND = Topic(
     per_sample=False)
 REFERENCE = Topic(
     '/barrel/reference', 'sensor_msgs/msg/JointState', SAMPLE_QOS, 'trajectory',
-    'Desired angle and its first three derivatives for the sample',
+    'Desired angle and its first three derivatives for the sample (published ahead of it, '
+    'stamped with its planned time)',
     fields=(('xd', 'rad'), ('xd_dot', 'rad/s'), ('xd_ddot', 'rad/s^2'),
             ('xd_dddot', 'rad/s^3')))
 ESTIMATE = Topic(

@@ -3,9 +3,10 @@
 Why this module exists: at 500 Hz the suite moves about 26 messages per 2 ms sample, and in
 rclpy most of a message's cost is the conversion between the C message and its Python object
 (``JointState`` builds a ``Header``, a ``Time``, a list of names and three arrays, each through
-checking property setters). Measured on the 2-core target machine (``bench/wire_cost.py``),
-a typed ``JointState`` subscription costs about 50 µs per message against 24 µs raw, and a
-typed publication 44 µs against 22 µs for ready bytes. So the nodes subscribe with
+checking property setters). Measured on the 2-core target machine (``bench/dds_cost.py``,
+four ``JointState`` topics at 500 Hz into one process, ``docs/bench/dds_cost.json``), the
+subscriber's CPU drops from 86 to 52 µs per message with ``raw=True``, and the publisher's from
+111 to 72 µs per message when it publishes this module's bytes. So the nodes subscribe with
 ``raw=True`` and publish ``bytes``, and this module turns those bytes into the few numbers a
 node needs and back, with precompiled :mod:`struct` layouts (a few µs per message).
 
