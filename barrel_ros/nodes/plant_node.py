@@ -119,6 +119,7 @@ class PlantNode(runtime.SuiteNode):
             "Benchmark: write per-sample loop latency and tick times to this JSON file ('' = off)")
         c = self.common
         self.lockstep = c.mode == 'lockstep'
+        self._system_clock = not self.get_parameter('use_sim_time').value
         self.rig = RigEmulator(c.rig, seed=c.seed)
         self.ts = c.sample_period
         self._ts_ns = round(self.ts * contract.NS)
@@ -161,8 +162,11 @@ class PlantNode(runtime.SuiteNode):
                                      (contract.GROUND_TRUTH, self.pub_truth)],
                          [(contract.VALVE_COMMAND, self.sub_cmd), (contract.RUN_CONFIG, sub_cfg)])
         self.peers_ready: dict[str, str] = {}
-        self.create_subscription(DiagnosticArray, contract.DIAGNOSTICS.name, self._on_diagnostics,
-                                 runtime.sample_qos(contract.DIAGNOSTICS))
+        # only for the start-up handshake: destroyed at sample 0, so the run's diagnostics
+        # traffic does not reach the plant
+        self._sub_diag = self.create_subscription(
+            DiagnosticArray, contract.DIAGNOSTICS.name, self._on_diagnostics,
+            runtime.sample_qos(contract.DIAGNOSTICS))
 
         self.samples: int | None = None  # None: run until stopped
         self.initial_angle: float | None = None if self.from_run_config else s.initial_angle
@@ -262,6 +266,7 @@ class PlantNode(runtime.SuiteNode):
         if now - self._matched_at < self.settings.start_settle:
             return
         self._start_timer.cancel()
+        self.destroy_subscription(self._sub_diag)
         assert self.initial_angle is not None
         m0 = self.rig.reset(self.initial_angle)
         self.held = self.rig.hold_point.command
@@ -285,7 +290,8 @@ class PlantNode(runtime.SuiteNode):
                 self._clock_msg.clock = cv.to_time(stamp)
                 self.pub_clock.publish(self._clock_msg)
         else:
-            stamp = self.get_clock().now().nanoseconds
+            # the node's ROS time; without sim time that is the system clock, read directly
+            stamp = time.time_ns() if self._system_clock else self.get_clock().now().nanoseconds
         atm = self._atm
         frame = str(k)
         enc = self._enc.encode(stamp, frame, (m.angle,))
