@@ -119,20 +119,6 @@ def index_of_text(frame_id: str) -> int:
 # ---------------------------------------------------------------------------- raw messages
 # The per-sample hot path: subscriptions deliver CDR bytes (raw=True), publishers take bytes.
 # barrel_ros.nodes.wire decodes XCDR1; anything else goes through rclpy's deserializer.
-def decode_joint_state(data: bytes) -> wire.JointStateFields:
-    """The fields of a raw ``sensor_msgs/JointState``.
-
-    Raises:
-        wire.WireError: If the bytes are malformed.
-    """
-    try:
-        return wire.decode_joint_state(data)
-    except wire.UnsupportedEncodingError:
-        msg = deserialize_message(data, JointState)
-        return wire.JointStateFields(stamp_of(msg.header), msg.header.frame_id, tuple(msg.name),
-                                     tuple(msg.position), tuple(msg.velocity), tuple(msg.effort))
-
-
 def decode_joint_positions(data: bytes) -> wire.JointPositions:
     """Stamp, frame_id and positions of a raw ``sensor_msgs/JointState`` (the hot path).
 
