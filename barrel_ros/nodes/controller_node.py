@@ -115,7 +115,7 @@ class ControllerNode(runtime.SuiteNode):
         for topic, slot in ((contract.REFERENCE, _REF), (contract.ESTIMATE, _EST)):
             subs.append((topic, self.create_subscription(
                 JointState, topic.name, self._slot_callback(slot),
-                cv.qos_profile(topic.qos, depth=BUFFER), raw=True)))
+                runtime.reader_qos(topic, self.lockstep, depth=BUFFER), raw=True)))
         self.diag = runtime.Diagnostics(self, 'barrel_ros/controller')
         self.setup_links(self.diag, [(contract.VALVE_COMMAND, self.pub_cmd),
                                      (contract.CONTROLLER_STATE, self.pub_state)], subs)

@@ -24,12 +24,19 @@ from barrel_ros.nodes import wire
 _NS = contract.NS
 
 
-def qos_profile(spec: contract.QosSpec, *, depth: int | None = None) -> QoSProfile:
-    """The rclpy QoS profile of a contract QoS (``depth`` overrides the history depth)."""
+def qos_profile(spec: contract.QosSpec, *, depth: int | None = None,
+                best_effort: bool = False) -> QoSProfile:
+    """The rclpy QoS profile of a contract QoS.
+
+    Args:
+        spec: The contract's QoS.
+        depth: Overrides the history depth.
+        best_effort: A best-effort reader of a reliable stream (REP 2003: consumers may).
+    """
+    reliable = spec.reliability is contract.Reliability.RELIABLE and not best_effort
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST, depth=spec.depth if depth is None else depth,
-        reliability=(ReliabilityPolicy.RELIABLE if spec.reliability is contract.Reliability.RELIABLE
-                     else ReliabilityPolicy.BEST_EFFORT),
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=(DurabilityPolicy.TRANSIENT_LOCAL
                     if spec.durability is contract.Durability.TRANSIENT_LOCAL
                     else DurabilityPolicy.VOLATILE))

@@ -74,7 +74,8 @@ class ObserverNode(runtime.SuiteNode):
             (contract.PRESSURE_A, FluidPressure, cv.decode_fluid_pressure),
             (contract.PRESSURE_B, FluidPressure, cv.decode_fluid_pressure))
         subs = [(topic, self.create_subscription(
-            mtype, topic.name, self._slot_callback(slot, decode), runtime.sample_qos(topic),
+            mtype, topic.name, self._slot_callback(slot, decode),
+            runtime.reader_qos(topic, self.lockstep),
             raw=True)) for slot, (topic, mtype, decode) in enumerate(inputs)]
         self.diag = runtime.Diagnostics(self, 'barrel_ros/observer')
         self.setup_links(self.diag, [(contract.ESTIMATE, self.pub)], subs)

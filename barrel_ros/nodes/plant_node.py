@@ -151,7 +151,7 @@ class PlantNode(runtime.SuiteNode):
             Float64, contract.VALVE_COMMAND.name, self._on_command,
             runtime.sample_qos(contract.VALVE_COMMAND), raw=True) if self.lockstep else \
             self.create_polled_subscription(Float64, contract.VALVE_COMMAND.name,
-                                            runtime.sample_qos(contract.VALVE_COMMAND))
+                                            runtime.reader_qos(contract.VALVE_COMMAND, False))
         sub_cfg = self.create_subscription(String, contract.RUN_CONFIG.name,
                                            self._on_run_config,
                                            runtime.sample_qos(contract.RUN_CONFIG))
@@ -201,7 +201,8 @@ class PlantNode(runtime.SuiteNode):
         self._tick_ns: list[int] = []
         self._sub_state = self.create_polled_subscription(
             JointState, contract.CONTROLLER_STATE.name,
-            runtime.sample_qos(contract.CONTROLLER_STATE)) if self.latency_log else None
+            runtime.reader_qos(contract.CONTROLLER_STATE, self.lockstep)) \
+            if self.latency_log else None
         self.diag.values = {'mode': c.mode, 'seed': str(c.seed)}
         self.diag.refresh = self._update_diag_values
         self.diag.set(OK, 'waiting for the run config and the other nodes', publish_now=True)

@@ -698,6 +698,18 @@ def sample_qos(topic: contract.Topic) -> Any:
 LOCKSTEP_DEPTH = contract.LOCKSTEP_DEPTH
 
 
+def reader_qos(topic: contract.Topic, lockstep: bool, depth: int | None = None) -> Any:
+    """QoS of a control-path reader of a per-sample stream (observer, controller, plant, ...).
+
+    Real time: best effort (REP 2003: drivers publish reliable, consumers may read best
+    effort). A sample that is late is worth nothing to the loop, and a reliable reader costs
+    its writer acknowledgements and its own event thread repairs: about 10 % of the suite's CPU
+    here. Lockstep: reliable, since every sample must arrive for the run to be repeatable. The
+    recorder always reads reliably.
+    """
+    return qos_profile(topic.qos, depth=depth, best_effort=not lockstep)
+
+
 def publisher_qos(topic: contract.Topic, lockstep: bool) -> Any:
     """QoS of a per-sample publisher: the contract's, deeper history in lockstep."""
     return qos_profile(topic.qos, depth=max(topic.qos.depth, LOCKSTEP_DEPTH)

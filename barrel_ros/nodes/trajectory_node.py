@@ -132,7 +132,7 @@ class TrajectoryNode(runtime.SuiteNode):
         self.pub_cfg = self.create_publisher(String, contract.RUN_CONFIG.name,
                                              runtime.sample_qos(contract.RUN_CONFIG))
         # deep enough for the samples of one poll period, in lockstep too
-        qos = cv.qos_profile(contract.ENCODER.qos, depth=runtime.LOCKSTEP_DEPTH)
+        qos = runtime.reader_qos(contract.ENCODER, self.lockstep, depth=runtime.LOCKSTEP_DEPTH)
         sub = self._encoder = self.create_polled_subscription(JointState, contract.ENCODER.name,
                                                               qos)
         self._poll = (self.settings.lockstep_poll_period if self.lockstep
