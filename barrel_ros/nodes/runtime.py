@@ -704,8 +704,8 @@ def reader_qos(topic: contract.Topic, lockstep: bool, depth: int | None = None) 
     Real time: best effort (REP 2003: drivers publish reliable, consumers may read best
     effort). A sample that is late is worth nothing to the loop, and a reliable reader costs
     its writer acknowledgements and its own event thread repairs: about 5 % of the suite's CPU
-    here (measured back to back). Lockstep: reliable, since every sample must arrive for the run to be repeatable. The
-    recorder always reads reliably.
+    here (measured back to back). Lockstep: reliable, since every sample must arrive for the
+    run to be repeatable. The recorder always reads reliably.
     """
     return qos_profile(topic.qos, depth=depth, best_effort=not lockstep)
 
