@@ -41,7 +41,6 @@ import sys
 import time
 from pathlib import Path
 
-from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -161,12 +160,8 @@ class PlantNode(runtime.SuiteNode):
                                      (contract.PRESSURE_B, self.pub_pb),
                                      (contract.GROUND_TRUTH, self.pub_truth)],
                          [(contract.VALVE_COMMAND, self.sub_cmd), (contract.RUN_CONFIG, sub_cfg)])
-        self.peers_ready: dict[str, str] = {}
-        # only for the start-up handshake: destroyed at sample 0, so the run's diagnostics
-        # traffic does not reach the plant
-        self._sub_diag = self.create_subscription(
-            DiagnosticArray, contract.DIAGNOSTICS.name, self._on_diagnostics,
-            runtime.sample_qos(contract.DIAGNOSTICS))
+        # the start-up handshake; dropped at sample 0
+        self.watch_peers(self.suite_nodes)
 
         self.samples: int | None = None  # None: run until stopped
         self.initial_angle: float | None = None if self.from_run_config else s.initial_angle
@@ -230,23 +225,8 @@ class PlantNode(runtime.SuiteNode):
                                f'seed {cfg.seed}, {self.samples} samples, start at '
                                f'{start.initial_angle / _DEG:.3f}°')
 
-    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        if self.started:
-            return
-        for status in msg.status:
-            for kv in status.values:
-                if kv.key == 'ready':
-                    self.peers_ready[status.name.removeprefix('barrel_ros/')] = kv.value
-
     def _links_ready(self) -> str:
-        own = self.links_pending()
-        if own:
-            return own
-        for name in sorted(self.suite_nodes - {self.get_name()}):
-            state = self.peers_ready.get(name)
-            if state != 'yes':
-                return f'node {name!r} ({state or "not heard from"})'
-        return ''
+        return self.links_pending() or self.peers_pending()
 
     def _try_start(self) -> None:
         if self.started:
@@ -267,7 +247,7 @@ class PlantNode(runtime.SuiteNode):
         if now - self._matched_at < self.settings.start_settle:
             return
         self._start_timer.cancel()
-        self.destroy_subscription(self._sub_diag)
+        self.stop_watching_peers()
         assert self.initial_angle is not None
         m0 = self.rig.reset(self.initial_angle)
         self.held = self.rig.hold_point.command

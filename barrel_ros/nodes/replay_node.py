@@ -127,6 +127,11 @@ class ReplayNode(runtime.SuiteNode):
             self, 'wait_for_subscribers', 10.0, 's', (0.0, 600.0),
             'Wait this long for a matched subscriber on every topic before the first message '
             '(0 = do not wait)'))
+        self.watch_peers(runtime.declare_string_list(
+            self, 'wait_for_nodes', [],
+            'Before the first message, wait (within wait_for_subscribers) until these suite '
+            'nodes report on /diagnostics that all their links are matched (their '
+            'suite_nodes must include replay\'s readers)'))
         self.start_settle = float(runtime.declare_number(
             self, 'start_settle', 0.3, 's', (0.0, 60.0),
             'Pause between all links matched and the first message (discovery completes on '
@@ -214,7 +219,7 @@ class ReplayNode(runtime.SuiteNode):
             return
         now = time.monotonic()
         waited = now - self._waiting_since
-        matched = self._matched()
+        matched = self._matched() and not self.peers_pending()
         if self.wait_subs > 0.0 and not matched and waited < self.wait_subs:
             self._matched_at = None
             return
@@ -223,10 +228,12 @@ class ReplayNode(runtime.SuiteNode):
                 self._matched_at = now
             if now - self._matched_at < self.start_settle:
                 return
-        if self.wait_subs > 0.0 and not self._matched():
-            self.diag.set(WARN, f'no subscriber on some topics after {self.wait_subs:g} s; '
+        if self.wait_subs > 0.0 and not matched:
+            pending = self.peers_pending() or 'a subscriber on some topics'
+            self.diag.set(WARN, f'still waiting for {pending} after {self.wait_subs:g} s; '
                                 'replaying anyway')
         self._start_timer.cancel()
+        self.stop_watching_peers()
         self.started = True
         self._t0 = time.monotonic()
         self.diag.set(OK, 'replaying', publish_now=True)

@@ -30,7 +30,7 @@ import os
 import signal
 import sys
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from types import FrameType
 from typing import Any
 
@@ -349,6 +349,8 @@ class SuiteNode(Node):
     deadline: float | None = None
     _wake: Future | None = None
     _polled: tuple[Subscription, ...] = ()
+    #: Nodes whose start-up readiness :meth:`peers_pending` waits for (:meth:`watch_peers`).
+    peers: frozenset[str] = frozenset()
 
     @property
     def subscriptions(self) -> Iterator[Subscription]:
@@ -412,6 +414,32 @@ class SuiteNode(Node):
         if state != self._diag.ready or self._ready_ticks % 5 == 0:
             self._diag.ready = state
             self._diag.publish()
+
+    def watch_peers(self, peers: Iterable[str]) -> None:
+        """Follow the ``ready`` status that ``peers`` report on /diagnostics (start-up only)."""
+        self.peers = frozenset(peers)
+        self.peers_ready: dict[str, str] = {}
+        self._sub_peers = self.create_subscription(
+            DiagnosticArray, contract.DIAGNOSTICS.name, self._on_peer_status,
+            qos_profile(contract.DIAGNOSTICS.qos))
+
+    def _on_peer_status(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            for kv in status.values:
+                if kv.key == 'ready':
+                    self.peers_ready[status.name.removeprefix(f'{HARDWARE_ID}/')] = kv.value
+
+    def peers_pending(self) -> str:
+        """'' once every watched peer reported its links matched, else the first one waited for."""
+        for name in sorted(self.peers - {self.get_name()}):
+            state = self.peers_ready.get(name)
+            if state != 'yes':
+                return f'node {name!r} ({state or "not heard from"})'
+        return ''
+
+    def stop_watching_peers(self) -> None:
+        """Drop the /diagnostics subscription: the run's status traffic need not reach us."""
+        self.destroy_subscription(self._sub_peers)
 
     def finish(self, code: int, reason: str) -> None:
         """Ask the spin loop to stop after this callback with exit status ``code``."""

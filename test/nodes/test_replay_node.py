@@ -51,7 +51,9 @@ def test_realtime_replay_publishes_every_sensor_message_in_order_with_its_spacin
         procs: Processes, bag: Path, tmp_path: Path) -> None:
     out = tmp_path / 'rx.json'
     lis = listener(procs, out, 3 * SAMPLES)
-    node = procs.node('replay', f'bag:={bag}')
+    # (a loaded machine may finish discovery on the listener's side well after the replay sees
+    # the match; the first messages would then be lost to a depth-10 writer)
+    node = procs.node('replay', f'bag:={bag}', 'start_settle:=1.0')
     assert node.wait(timeout=60) == 0, procs.output('replay')
     assert lis.wait(timeout=30) == 0, procs.output('listener')
     by_topic = received(out)
@@ -109,7 +111,8 @@ def test_replaying_a_reference_bag_into_the_real_nodes_reproduces_its_commands(
                                name) for name in ('recorder', 'observer', 'controller')}
     replay = procs.node('replay', f'bag:={reference}', 'mode:=lockstep',
                         'include_reference:=true', 'include_run_config:=true',
-                        'publish_clock:=true', 'wait_for_subscribers:=30.0')
+                        'publish_clock:=true', 'wait_for_subscribers:=30.0',
+                        'wait_for_nodes:=[observer, controller, recorder]')
     assert replay.wait(timeout=120) == 0, procs.output('replay')
     for name in ('controller', 'observer', 'recorder'):
         assert procs.stop(nodes[name]) == 0, procs.output(name)
