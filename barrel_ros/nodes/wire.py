@@ -237,26 +237,10 @@ def decode_joint_state(data: bytes) -> JointStateFields:
     c = _codec(data)
     stamp, frame_id, off = _read_header(data, c)
     count, off = _read_count(data, off, c, 'name')
-    u32 = c['u32'].unpack_from
-    size = len(data)
     names = []
-    for i in range(count):  # inlined _read_string: this loop is the hot part
-        off += (-(off - _ORIGIN)) % 4
-        if off + 4 > size:
-            _need(data, off + 4, f'name[{i}]')
-        length = u32(data, off)[0]
-        off += 4
-        end = off + length
-        if length == 0 or end > size or data[end - 1] != 0:
-            text, off = _read_string(data, off - 4, c, f'name[{i}]')  # the slow, exact path
-            names.append(text)
-            continue
-        try:
-            names.append(data[off:end - 1].decode('utf-8'))
-        except UnicodeDecodeError as err:
-            msg = f'name[{i}]: not UTF-8 ({err})'
-            raise WireError(msg) from err
-        off = end
+    for i in range(count):
+        name, off = _read_string(data, off, c, f'name[{i}]')
+        names.append(name)
     position, off = _read_doubles(data, off, c, 'position')
     velocity, off = _read_doubles(data, off, c, 'velocity')
     effort, off = _read_doubles(data, off, c, 'effort')
