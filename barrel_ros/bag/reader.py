@@ -229,7 +229,7 @@ def _decode(msgtype: str, msg: Any) -> tuple[int, int, list[float], tuple[str, .
     head = getattr(msg, 'header', None)
     if head is not None:
         stamp = head.stamp.sec * contract.NS + head.stamp.nanosec
-        index = int(head.frame_id) if head.frame_id.isdigit() else -1
+        index = contract.parse_index(str(head.frame_id))
     if msgtype == 'sensor_msgs/msg/JointState':
         values, names = [float(v) for v in msg.position], tuple(msg.name)
     elif msgtype == 'sensor_msgs/msg/FluidPressure':

@@ -179,6 +179,28 @@ def topic(name: str) -> Topic:
     raise KeyError(msg)
 
 
+#: Longest sample index text accepted in ``header.frame_id`` [digits]: 10¹² samples is 63 years
+#: at 500 Hz, so anything longer is not a sample index.
+MAX_INDEX_DIGITS = 12
+#: What :func:`parse_index` returns for a ``frame_id`` that is not a sample index.
+NO_INDEX = -1
+
+
+def parse_index(frame_id: str) -> int:
+    """The sample index k in a ``header.frame_id``: the one place indices are parsed.
+
+    A sample index is 1 to :data:`MAX_INDEX_DIGITS` plain ASCII digits (``'0'`` … ``'9'``).
+    Anything else — empty, signed, spaced, non-ASCII digits such as ``'²'`` or ``'٣'`` (which
+    ``str.isdigit`` accepts and ``int`` may refuse or read), or longer — is not an index.
+
+    Returns:
+        k ≥ 0, or :data:`NO_INDEX` (−1) for a malformed ``frame_id``; never raises.
+    """
+    if 0 < len(frame_id) <= MAX_INDEX_DIGITS and frame_id.isascii() and frame_id.isdigit():
+        return int(frame_id)
+    return NO_INDEX
+
+
 def stamp_ns(index: int, sample_period: float) -> int:
     """Exact stamp [ns] of sample ``index`` in lockstep/offline runs (k·Ts, integer ns)."""
     return index * round(sample_period * NS)

@@ -54,8 +54,7 @@ def stamp_of(header: Header) -> int:
 
 def index_of(header: Header) -> int:
     """Sample index from ``header.frame_id`` (−1 if it is not a decimal number)."""
-    text = header.frame_id
-    return int(text) if text.isdigit() else -1
+    return contract.parse_index(header.frame_id)
 
 
 def copy_alignment(target: Header, source: Header) -> None:
@@ -119,8 +118,8 @@ def raw_stamp_ns(data: bytes) -> int | None:
 
 
 def index_of_text(frame_id: str) -> int:
-    """Sample index from a ``frame_id`` (−1 if it is not a decimal number)."""
-    return int(frame_id) if frame_id.isdigit() else -1
+    """Sample index from a ``frame_id`` (−1 if malformed: :func:`contract.parse_index`)."""
+    return contract.parse_index(frame_id)
 
 
 # ---------------------------------------------------------------------------- raw messages
