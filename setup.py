@@ -27,6 +27,7 @@ EXECUTABLES = {
     'trajectory': 'barrel_ros.nodes.trajectory_node:main',
     'recorder': 'barrel_ros.nodes.recorder_node:main',
     'wait_for_rig': 'barrel_ros.nodes.wait_for_rig:main',
+    'free_domain': 'barrel_ros.nodes.free_domain:main',
 }
 
 setup(

@@ -6,9 +6,16 @@ lockstep ROS run and an offline run of the same configuration and seed agree:
 1. the plant delivers measurement k (encoder, port pressures) stamped ``k·Ts``;
 2. the trajectory samples the reference at ``t_k`` (it was built, at k = 0, to blend in from
    the first encoder angle);
-3. the observer updates with measurement k (initialised from it at k = 0);
-4. the controller computes command k from reference k, estimate k and the pressures;
+3. the stream guard checks measurement k (:mod:`barrel_ros.core.control.safety`: plausible for
+   this rig, in sequence); the observer updates with it (initialised from it at k = 0 and after
+   a break; an invalid sample gets a NaN estimate and is never integrated);
+4. the command gate decides whether sample k may be controlled; if so the controller computes
+   command k from reference k, estimate k and the pressures, and the soft angle limits apply;
+   otherwise command k is 0 V (and the integrators are zeroed);
 5. the plant holds command k (after its I/O delay) and advances to sample k+1.
+
+Steps 3 and 4 are the observer's and the controller node's safety rules, the same code, so a
+run that trips them offline trips them in the nodes too.
 
 The observer runs whichever controller is active, so PIVF runs record estimates too.
 """
@@ -30,6 +37,15 @@ from barrel_ros.core.control.nominal import NominalPlant
 from barrel_ros.core.control.observer import Estimate, ExtendedStateObserver
 from barrel_ros.core.control.pivf import PivfController
 from barrel_ros.core.control.presets import ControllerPreset, load_preset
+from barrel_ros.core.control.safety import (
+    CommandGate,
+    Gate,
+    GuardParams,
+    SampleLimits,
+    StreamGuard,
+    Verdict,
+    soft_limit,
+)
 from barrel_ros.core.control.smc import ControlOutput, SlidingModeController
 from barrel_ros.core.control.trajectory import Reference, Trajectory, make_trajectory
 from barrel_ros.core.errors import ParameterError
@@ -87,6 +103,8 @@ class RunConfig:
         trajectory_params: Overrides of the trajectory's parameters (YAML-style mapping).
         rig_params: Rig parameter YAML path (``None``: the built-in defaults).
         duration: Run length [s] (``None``: the trajectory's own duration).
+        run_id: The run's identity, set by the launcher ('' = none): nodes refuse a run
+            configuration with another one (two runs on one domain).
     """
 
     trajectory: str = 'ptp'
@@ -96,6 +114,7 @@ class RunConfig:
     trajectory_params: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     rig_params: str | None = None
     duration: float | None = None
+    run_id: str = ''
 
     def validate(self) -> None:
         """Reject unknown controllers and non-positive durations, naming the key."""
@@ -112,6 +131,8 @@ class RunConfig:
         data = dataclasses.asdict(self)
         data['trajectory_params'] = dict(self.trajectory_params)
         data['barrel_ros_version'] = __version__
+        if not self.run_id:
+            del data['run_id']  # offline runs: the recorded text stays what it was
         return json.dumps(data, sort_keys=True)
 
     @classmethod
@@ -149,9 +170,11 @@ class ClosedLoop:
     Args:
         config: The run.
         rig_params: Rig parameters (default: loaded from ``config.rig_params``).
+        guard: The safety parameters (default: as the nodes' ``safety.*`` defaults).
     """
 
-    def __init__(self, config: RunConfig, *, rig_params: RigParameters | None = None) -> None:
+    def __init__(self, config: RunConfig, *, rig_params: RigParameters | None = None,
+                 guard: GuardParams | None = None) -> None:
         config.validate()
         self.config = config
         self.rig_params = rig_params or load_rig_parameters(config.rig_params)
@@ -170,23 +193,50 @@ class ClosedLoop:
             config.trajectory, config.trajectory_params, initial_angle=self._first.angle)
         duration = config.duration if config.duration is not None else self.trajectory.duration
         self.samples = round(duration / self.rig.sample_period)
+        self.guard = guard or GuardParams()
+        limits = SampleLimits.for_rig(self.rig_params, self.guard)
+        ts = self.rig.sample_period
+        #: The observer's stream guard and the controller's command gate (as in the nodes).
+        self.observer_guard = StreamGuard(self.guard.stale_periods, ts, limits)
+        self.gate = CommandGate(StreamGuard(self.guard.stale_periods, ts, limits),
+                                self.guard.recovery_samples)
 
     def records(self) -> Iterator[SampleRecord]:
         """Run the loop, yielding one :class:`SampleRecord` per sample."""
         m = self._first
         ts = self.rig.sample_period
+        g = self.guard
         for k in range(self.samples):
             ref = self.trajectory.sample(k * ts)
-            if k == 0:
-                est = self.observer.initialize(m.angle, m.pressure_a, m.pressure_b)
+            est = self._estimate(k, k * ts, m)
+            if self.gate.sample(k, k * ts, m.angle, m.pressure_a, m.pressure_b, est.position,
+                                est.velocity, est.acceleration, est.disturbance):
+                if self.gate.event == Gate.RECOVERED:
+                    self.controller.reset()
+                if isinstance(self.controller, SlidingModeController):
+                    out = self.controller.update(ref, est, m.pressure_a, m.pressure_b)
+                else:
+                    out = self.controller.update(ref, m.angle)
+                u, limited = soft_limit(out.u, m.angle, g.soft_min_angle, g.soft_max_angle)
+                if limited:
+                    out = ControlOutput(u, out.s, False, out.unsaturated)
             else:
-                est = self.observer.update(m.angle, m.pressure_a, m.pressure_b)
-            if isinstance(self.controller, SlidingModeController):
-                out = self.controller.update(ref, est, m.pressure_a, m.pressure_b)
-            else:
-                out = self.controller.update(ref, m.angle)
+                if self.gate.event == Gate.FAULT:
+                    self.controller.reset()
+                out = ControlOutput(0.0, math.nan, False, 0.0)
             yield SampleRecord(m, self.rig.truth(), ref, est, out, self.controller.integral)
             m = self.rig.step(out.u)
+
+    def _estimate(self, k: int, t: float, m: Measurement) -> Estimate:
+        """The observer's step for measurement ``m`` (the observer node's rule)."""
+        verdict = self.observer_guard.sample(k, t, m.angle, m.pressure_a, m.pressure_b)
+        if verdict == Verdict.INVALID:
+            self.observer.reset()
+            nan = math.nan
+            return Estimate(nan, nan, nan, nan, nan, False)
+        if verdict == Verdict.RESTART:
+            self.observer.reset()
+        return self.observer.update(m.angle, m.pressure_a, m.pressure_b)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -227,9 +277,10 @@ class RunResult:
 
 def run_closed_loop(config: RunConfig, *,
                     sink: Callable[[SampleRecord], None] | None = None,
-                    rig_params: RigParameters | None = None) -> RunResult:
+                    rig_params: RigParameters | None = None,
+                    guard: GuardParams | None = None) -> RunResult:
     """Run ``config`` as fast as possible; pass every sample to ``sink`` (e.g. a bag writer)."""
-    loop = ClosedLoop(config, rig_params=rig_params)
+    loop = ClosedLoop(config, rig_params=rig_params, guard=guard)
     rows = np.empty((loop.samples, 17))
     for i, r in enumerate(loop.records()):
         if sink is not None:

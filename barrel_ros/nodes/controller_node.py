@@ -11,27 +11,38 @@ Taking the sensor values from the estimate rather than from the sensor topics sa
 deliveries and a wake-up per sample, and pairs each estimate with exactly the sample it came
 from.
 
-Safety (the same code faces the real rig):
+Safety (the same code faces the real rig; :class:`~barrel_ros.core.control.safety.CommandGate`,
+the rule the offline loop applies too):
 
-* A sample whose encoder, pressure or estimate is NaN/inf (the observer publishes a NaN
-  estimate, with the measured values, for an invalid sensor sample), a jump of more than
-  ``safety.stale_periods`` in the sample index, or (real time) no sample for
-  ``safety.stale_periods`` periods → 0 V, ERROR on ``/diagnostics``, integrators zeroed. A
-  stopped encoder or pressure stream stops the observer's estimates, so it is seen here as a
-  stale sample stream. Control resumes only after ``safety.recovery_samples`` consecutive valid
-  samples (the observer re-initialised itself on the first of them, by the same rule); until
-  then each sample gets 0 V. While stale, 0 V is re-sent every period. In lockstep, time stands
-  still without samples, so there is no staleness timer (the plant's lockstep timeout covers a
-  stopped loop).
+* A sample that is impossible for this rig (see :mod:`barrel_ros.core.control.safety`: non-finite,
+  angle outside the mechanical range or stepping faster than the rig moves, pressure outside
+  the transducers' range; the observer publishes a NaN estimate with the measured values for
+  it), a non-finite estimate, a stream break (an index jump of more than
+  ``safety.stale_periods`` ahead, or back) or (real time) no sample for
+  ``safety.stale_periods`` periods → 0 V, ERROR on ``/diagnostics`` naming the reason,
+  integrators zeroed. A stopped encoder or pressure stream, or a dead observer, stops the
+  estimates, so it is seen here as a stale sample stream. Control resumes only after
+  ``safety.recovery_samples`` consecutive valid samples (the observer re-initialised itself on
+  the first of them, by the same rule); until then each sample gets 0 V and the level stays
+  ERROR (not controlling), then returns to OK. While stale, 0 V is re-sent every period. In
+  lockstep, time stands still without samples, so there is no staleness timer (the plant's
+  lockstep timeout covers a stopped loop).
+* Real time, once control has started: a sample whose reference has not arrived (the
+  trajectory ended, or is late: references are published ahead) gets 0 V, with a WARN.
+* A message whose ``frame_id`` is not a sample index is counted and dropped.
 * Soft angle limits: at or beyond ``safety.soft_max_angle`` a raising command (or at
   ``safety.soft_min_angle`` a lowering one) is replaced by 0 V, with a WARN.
-* At shutdown (real time) a last 0 V is sent.
+* **Fail-safe stop** (real time): whatever ends the node — SIGINT/SIGTERM (taken by a thread of
+  its own, :class:`~barrel_ros.nodes.runtime.StopSignals`), an exception in any callback, a
+  run-time error — its first act is to publish 0 V and wait (bounded) until the plant or rig
+  acknowledged it, before any draining; no command is published after it.
 """
 
 from __future__ import annotations
 
 import math
 import sys
+import threading
 import time
 import warnings
 from collections.abc import Callable
@@ -44,7 +55,14 @@ from barrel_ros.core import contract
 from barrel_ros.core.control.observer import Estimate
 from barrel_ros.core.control.pivf import PivfController
 from barrel_ros.core.control.presets import load_preset
-from barrel_ros.core.control.safety import GuardParams, StreamGuard, Verdict, soft_limit
+from barrel_ros.core.control.safety import (
+    CommandGate,
+    Gate,
+    GuardParams,
+    SampleLimits,
+    StreamGuard,
+    soft_limit,
+)
 from barrel_ros.core.control.smc import ControlOutput, SlidingModeController
 from barrel_ros.core.control.trajectory import Reference
 from barrel_ros.core.errors import SignalError
@@ -63,6 +81,10 @@ safety.soft_max_angle."""
 
 BUFFER = 64
 _REF, _EST, _VERDICT = range(3)
+#: The gate's decision for a sample, in its ``_VERDICT`` slot.
+_CONTROL, _ZERO = 'control', 'zero'
+#: How long the fail-safe 0 V waits for the plant's (or rig's) acknowledgement [s].
+FAIL_SAFE_ACK = 0.5
 #: Entries of the estimate: ξ̂1, ξ̂2, ξ̂3, d̂, then the measured angle, p1, p2.
 _EST_FIELDS = len(contract.ESTIMATE.fields)
 
@@ -91,16 +113,21 @@ class ControllerNode(runtime.SuiteNode):
             preset.make_smc() if c.controller == 'smc' else preset.make_pivf())
         self.smc = isinstance(self.law, SlidingModeController)
         self.lockstep = c.mode == 'lockstep'
-        self.guard = StreamGuard(s.stale_periods, c.sample_period)
-        self.faulted = False
-        self.valid_run = 0
+        self.gate = CommandGate(StreamGuard(s.stale_periods, c.sample_period,
+                                            SampleLimits.for_rig(c.rig, s)),
+                                s.recovery_samples)
+        self.guard = self.gate.guard
         self.ran = False
+        # The fail-safe stop: once set (under the lock), no command but 0 V is published.
+        self._cmd_lock = threading.Lock()
+        self.stopped = False
+        self.no_reference = 0
+        self.undecodable = 0
         # the two inputs of a sample, plus the verdict of its sensor check
         self._slots = runtime.SampleSlots(3, BUFFER)
         self.commands = 0
         self.zero_commands = 0
         self.soft_limited = 0
-        self.faults = 0
         self._zero = wire.encode_float64(0.0)
         self._state = wire.NamedVectorEncoder(contract.CONTROLLER_STATE.field_names)
         self.pub_cmd = self.create_publisher(
@@ -127,26 +154,40 @@ class ControllerNode(runtime.SuiteNode):
         self.diag.values = {
             'controller': self.common.controller, 'preset': self.preset.name,
             'commands': str(self.commands), 'zero_commands': str(self.zero_commands),
-            'faults': str(self.faults), 'soft_limited': str(self.soft_limited),
+            'faults': str(self.gate.faults), 'soft_limited': str(self.soft_limited),
             'invalid_samples': str(self.guard.invalid_samples),
+            'no_reference': str(self.no_reference),
+            'malformed_messages': str(self._slots.malformed + self.undecodable),
+            'late_messages': str(self._slots.stale), 'stream_resets': str(self._slots.resets),
+            'conflicting_messages': str(self._slots.conflicts),
+            'controlling': 'no' if self.gate.faulted or not self.ran else 'yes',
             'last_sample': str(self._slots.done)}
 
     # ------------------------------------------------------------------ inputs
     def _slot_callback(self, slot: int) -> Callable[[bytes], None]:
+        topic = (contract.REFERENCE if slot == _REF else contract.ESTIMATE).name
+
         def callback(data: bytes) -> None:
             try:
                 msg = cv.decode_joint_positions(data)
             except wire.WireError as err:
-                topic = (contract.REFERENCE if slot == _REF else contract.ESTIMATE).name
+                self.undecodable += 1
                 self.diag.set(WARN, f'malformed message on {topic} ({err}): dropped')
                 return
-            self._take(msg, slot)
+            self._take(msg, slot, topic)
         return callback
 
-    def _take(self, msg: wire.JointPositions, slot: int) -> None:
+    def _take(self, msg: wire.JointPositions, slot: int, topic: str) -> None:
         k = cv.index_of_text(msg.frame_id)
-        entry = self._slots.put(k, slot, msg)
+        slots = self._slots
+        entry = slots.put(k, slot, msg)
         if entry is None:
+            if k < 0:
+                self.diag.set(WARN, f'malformed sample index {msg.frame_id[:40]!r} on {topic} '
+                                    '(frame_id must be 1-12 ASCII digits): message dropped')
+            elif k in slots.conflicted:
+                self.diag.set(WARN, f'two messages for sample {k} on {topic} (a second '
+                                    'writer?): 0 V for it')
             return
         self.running = True
         est = entry[_EST]
@@ -154,58 +195,57 @@ class ControllerNode(runtime.SuiteNode):
             return
         assert isinstance(est, wire.JointPositions)
         if entry[_VERDICT] is None:
-            verdict = self._check_sample(k, est)
-            entry[_VERDICT] = verdict
-            if verdict == Verdict.INVALID or self.faulted:
+            entry[_VERDICT] = self._check_sample(k, est)
+            if entry[_VERDICT] == _ZERO:
                 self._slots.close(k)
                 self._publish_zero(est)
                 return
         if entry[_REF] is None:
+            if self.lockstep or not self.ran:
+                return  # lockstep: it comes; before the first command: the run has not begun
+            self.no_reference += 1
+            self._slots.close(k)
+            self._publish_zero(est)
+            if self.diag.level == OK:
+                self.diag.set(WARN, f'no reference for sample {k} when its sample arrived (the '
+                                    'trajectory ended or is late): 0 V')
             return
-        self._slots.close(k)
+        conflict = k in slots.conflicted
+        slots.close(k)
+        if conflict:
+            self.gate.faults += 1
+            self.law.reset()
+            self.diag.set(ERROR, f'sample {k}: two different messages for it on one topic (a '
+                                 'second writer?): 0 V')
+            self._publish_zero(est)
+            return
         self._control(est, entry[_REF])
 
     def _check_sample(self, k: int, est: wire.JointPositions) -> str:
+        """The gate's decision for sample ``k``: :data:`_CONTROL` or :data:`_ZERO`."""
         values = est.position
         now = est.stamp_ns * 1e-9 if self.lockstep else time.monotonic()
+        gate = self.gate
         if len(values) < _EST_FIELDS:
-            verdict = self.guard.sample(k, now, math.nan)
-            detail = (f'{contract.ESTIMATE.name} has {len(values)} entries, not '
-                      f'{_EST_FIELDS} ({contract.ESTIMATE.field_names})')
+            nan = math.nan
+            allowed = gate.sample(k, now, nan, nan, nan)
+            gate.message = (f'sample {k}: {contract.ESTIMATE.name} has {len(values)} entries, '
+                            f'not {_EST_FIELDS} ({contract.ESTIMATE.field_names}): 0 V')
         else:
-            verdict = self.guard.sample(k, now, *values)
-            detail = (f'non-finite sample or estimate (y={values[4]}, p1={values[5]}, '
-                      f'p2={values[6]}, estimate={values[:4]})')
+            xi1, xi2, xi3, d_hat, y, p1, p2 = values[:_EST_FIELDS]
+            allowed = gate.sample(k, now, y, p1, p2, xi1, xi2, xi3, d_hat)
         if not self.lockstep:
             self._arm_stale_check(now)
-        if verdict == Verdict.INVALID:
-            self._fault(f'sample {k}: {detail}: 0 V')
-        elif verdict == Verdict.RESTART:
-            if self.ran and not self.faulted:
-                # a gap in the stream that the timer did not see (index jump)
-                self._fault(f'sample {k}: the stream jumped from sample '
-                            f'{self._slots.done}: 0 V, re-initialising')
-            self.valid_run = 1
-        else:
-            self.valid_run += 1
-        if self.faulted and verdict != Verdict.INVALID and (
-                self.valid_run >= self.safety.recovery_samples):
-            self.faulted = False
+        event = gate.event
+        if event == Gate.FAULT:
             self.law.reset()
-            self.diag.set(OK, f'recovered at sample {k} after {self.valid_run} valid samples: '
-                              'control resumed (integrators zeroed)')
-        elif self.faulted and verdict != Verdict.INVALID:
-            self.diag.set(WARN, f'recovering: {self.valid_run}/{self.safety.recovery_samples} '
-                                'valid samples, commanding 0 V')
-        return verdict
-
-    def _fault(self, message: str) -> None:
-        if not self.faulted:
-            self.faults += 1
-        self.faulted = True
-        self.valid_run = 0
-        self.law.reset()
-        self.diag.set(ERROR, message)
+            self.diag.set(ERROR, gate.message)
+        elif event == Gate.RECOVERED:
+            self.law.reset()
+            self.diag.set(OK, gate.message)
+        elif event == Gate.RECOVERING:
+            self.diag.set(ERROR, gate.message)
+        return _CONTROL if allowed else _ZERO
 
     def _arm_stale_check(self, arrival: float) -> None:
         # Real time: the spin loop calls on_deadline when this sample is the last for
@@ -217,21 +257,30 @@ class ControllerNode(runtime.SuiteNode):
 
     def on_deadline(self, now: float) -> None:
         """Real time: no sample for ``stale_periods`` periods → 0 V, then 0 V every period."""
-        if not self.guard.is_stale(now):
+        if not self.gate.stale(now):
             last = self.guard.last_arrival
             self.deadline = None if last is None else last + self.guard.stale_after
             return
-        if self.ran and not self.faulted:
-            self._fault(f'no sensor sample for {self.safety.stale_periods} periods '
-                        f'(last: sample {self._slots.done}): 0 V')
+        if self.gate.event == Gate.FAULT:
+            self.law.reset()
+            self.diag.set(ERROR, self.gate.message)
         self.deadline = now + self.common.sample_period
-        if self.faulted:
-            self.pub_cmd.publish(self._zero)
+        if self.gate.faulted:
+            self._command(0.0)
             self.zero_commands += 1
 
     # ------------------------------------------------------------------ outputs
+    def _command(self, u: float) -> bool:
+        """Publish valve command ``u`` [V] unless the fail-safe stop happened (then False)."""
+        with self._cmd_lock:
+            if self.stopped:
+                return False
+            self.pub_cmd.publish(self._zero if u == 0.0 else wire.encode_float64(u))
+            return True
+
     def _publish_zero(self, est: wire.JointPositions) -> None:
-        self.pub_cmd.publish(self._zero)
+        if not self._command(0.0):
+            return
         self.pub_state.publish(self._state.encode(est.stamp_ns, est.frame_id, (
             0.0, math.nan, self.law.integral, 0.0)))
         self.zero_commands += 1
@@ -241,8 +290,8 @@ class ControllerNode(runtime.SuiteNode):
         r = ref_msg.position
         xi1, xi2, xi3, d_hat, y, p1, p2 = est_msg.position[:_EST_FIELDS]
         try:
-            if len(r) < 4:
-                raise SignalError('reference message has fewer than 4 entries')
+            if len(r) < 4 or not all(math.isfinite(v) for v in r[:4]):
+                raise SignalError(f'reference {r[:4]} is not four finite numbers')
             ref = Reference(r[0], r[1], r[2], r[3])
             out: ControlOutput
             if isinstance(self.law, SlidingModeController):
@@ -251,7 +300,9 @@ class ControllerNode(runtime.SuiteNode):
             else:
                 out = self.law.update(ref, y)
         except SignalError as err:
-            self._fault(f'sample {est_msg.frame_id}: {err}: 0 V')
+            self.gate.faults += 1
+            self.law.reset()
+            self.diag.set(ERROR, f'sample {est_msg.frame_id}: {err}: 0 V')
             self._publish_zero(est_msg)
             return
         u, limited = soft_limit(out.u, y, self.safety.soft_min_angle, self.safety.soft_max_angle)
@@ -263,7 +314,8 @@ class ControllerNode(runtime.SuiteNode):
                                 f'{out.u:.3f} V replaced by 0 V')
         elif self.diag.level != OK:
             self.diag.set(OK, 'running')
-        self.pub_cmd.publish(wire.encode_float64(u))
+        if not self._command(u):
+            return
         self.pub_state.publish(self._state.encode(est_msg.stamp_ns, est_msg.frame_id, (
             u, out.s, self.law.integral, 1.0 if out.saturated else 0.0)))
         self.commands += 1
@@ -271,11 +323,31 @@ class ControllerNode(runtime.SuiteNode):
             self.ran = True
             self.diag.set(OK, 'running')
 
-    def on_shutdown(self) -> None:
-        """Real time: leave the valve at 0 V (a real rig keeps the last command)."""
-        if not self.lockstep:
+    def on_stop_signal(self, name: str) -> None:
+        """The signal thread: 0 V at once (real time)."""
+        self.fail_safe(f'stopping on {name}')
+
+    def fail_safe(self, reason: str) -> None:
+        """Real time: publish 0 V (no command after it) and wait until the plant acknowledged.
+
+        Lockstep runs are emulator-only and stop between samples; their bags stay identical to
+        the offline loop's, so nothing extra is published.
+        """
+        if self.lockstep:
+            return
+        with self._cmd_lock:
+            if self.stopped:
+                return
             self.pub_cmd.publish(self._zero)
-            self.pub_cmd.wait_for_all_acked(Duration(seconds=0.5))
+            self.stopped = True
+        self.zero_commands += 1
+        self.get_logger().info(f'fail-safe: valve commanded to 0 V ({reason})')
+        if not self.pub_cmd.wait_for_all_acked(Duration(seconds=FAIL_SAFE_ACK)):
+            self.get_logger().warning('fail-safe: the 0 V command was not acknowledged within '
+                                      f'{FAIL_SAFE_ACK:g} s by every subscriber')
+
+    def on_shutdown(self) -> None:
+        """Publish the final status (the 0 V went out in :meth:`fail_safe`, first)."""
         self.diag.publish()
 
 

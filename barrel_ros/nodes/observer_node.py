@@ -7,11 +7,14 @@ arrived, it updates the preset's :class:`~barrel_ros.core.control.observer.Exten
 The controller takes the sample from this message alone, so each sensor message reaches two
 readers (observer, recorder) rather than three, and the controller wakes once per sample.
 
-Safety (:class:`~barrel_ros.core.control.safety.StreamGuard`, the same rule as the controller's): a
-sample with a non-finite value gets a NaN estimate (with the values as measured, so the
-controller sees them and commands 0 V) and breaks the stream; after a break (also a jump of more
-than ``safety.stale_periods`` in the index, or as long a silence) the observer is
-re-initialised from the next valid sample, as at start-up.
+Safety (:class:`~barrel_ros.core.control.safety.StreamGuard`, the same rule as the controller's
+and the offline loop's): a sample that is impossible for this rig and its sensors (non-finite,
+an angle outside the mechanical range or a step faster than the rig moves, a pressure outside
+the transducers' range) gets a NaN estimate (with the values as measured, so the controller
+sees them and commands 0 V), is never integrated, raises ERROR with the reason, and breaks the
+stream; after a break (also an index jump of more than ``safety.stale_periods`` ahead or any
+jump back, or as long a silence) the observer is re-initialised from the next valid sample, as
+at start-up. A message whose ``frame_id`` is not a sample index is counted and dropped.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from sensor_msgs.msg import FluidPressure, JointState
 
 from barrel_ros.core import contract
 from barrel_ros.core.control.presets import load_preset
-from barrel_ros.core.control.safety import GuardParams, StreamGuard, Verdict
+from barrel_ros.core.control.safety import GuardParams, SampleLimits, StreamGuard, Verdict
 from barrel_ros.core.loop import nominal_plant
 from barrel_ros.nodes import conversions as cv
 from barrel_ros.nodes import runtime, wire
@@ -43,6 +46,8 @@ safety.stale_periods."""
 Fields = wire.JointPositions | wire.FluidPressureFields
 #: Samples kept while waiting for the rest of a sample's messages.
 BUFFER = 64
+#: The inputs, by slot.
+_TOPICS = (contract.ENCODER.name, contract.PRESSURE_A.name, contract.PRESSURE_B.name)
 
 
 class ObserverNode(runtime.SuiteNode):
@@ -60,11 +65,13 @@ class ObserverNode(runtime.SuiteNode):
             self.get_logger().warning(str(w.message))
         self.observer = preset.make_observer()
         self.lockstep = c.mode == 'lockstep'
-        self.guard = StreamGuard(guard.stale_periods, c.sample_period)
+        self.guard = StreamGuard(guard.stale_periods, c.sample_period,
+                                 SampleLimits.for_rig(c.rig, guard))
         self.atm = c.atmospheric
         self._slots = runtime.SampleSlots(3, BUFFER)
         self.estimates = 0
         self.restarts = 0
+        self.undecodable = 0
         self._est = wire.NamedVectorEncoder(contract.ESTIMATE.field_names)
         self.pub = self.create_publisher(
             JointState, contract.ESTIMATE.name,
@@ -86,9 +93,14 @@ class ObserverNode(runtime.SuiteNode):
         now = self._now(None)
         if not self.lockstep and self.guard.is_stale(now) and self.diag.level < ERROR:
             self.diag.level, self.diag.message = ERROR, 'sensor stream is stale'
+        slots = self._slots
         self.diag.values = {'estimates': str(self.estimates), 'restarts': str(self.restarts),
                             'invalid_samples': str(self.guard.invalid_samples),
-                            'last_sample': str(self._slots.done)}
+                            'malformed_messages': str(slots.malformed + self.undecodable),
+                            'late_messages': str(slots.stale),
+                            'conflicting_messages': str(slots.conflicts),
+                            'stream_resets': str(slots.resets),
+                            'last_sample': str(slots.done)}
 
     def _now(self, msg: wire.JointPositions | None) -> float:
         # Lockstep: the sample's own time (deterministic); real time: the steady clock.
@@ -102,15 +114,27 @@ class ObserverNode(runtime.SuiteNode):
             try:
                 msg = decode(data)
             except wire.WireError as err:
-                self.diag.set(WARN, f'malformed message on slot {slot} ({err}): dropped')
+                self.undecodable += 1
+                self.diag.set(WARN, f'malformed message on {_TOPICS[slot]} ({err}): dropped')
                 return
             self._take(msg, slot)
         return callback
 
     def _take(self, msg: Fields, slot: int) -> None:
         k = cv.index_of_text(msg.frame_id)
-        entry = self._slots.put(k, slot, msg)
+        slots = self._slots
+        entry = slots.put(k, slot, msg)
         if entry is None:
+            if k < 0:
+                self.diag.set(WARN, f'malformed sample index {msg.frame_id[:40]!r} on '
+                                    f'{_TOPICS[slot]} (frame_id must be 1-12 ASCII digits): '
+                                    'message dropped')
+            elif k in slots.conflicted:
+                self.diag.set(WARN, f'two messages for sample {k} on {_TOPICS[slot]} (a second '
+                                    'writer?): the sample is invalid')
+            else:
+                self.diag.set(WARN, f'a message for sample {k} on {_TOPICS[slot]} arrived after '
+                                    'the sample was complete (a second writer?): dropped')
             return
         self.running = True
         if entry[0] is None or entry[1] is None or entry[2] is None:
@@ -127,19 +151,24 @@ class ObserverNode(runtime.SuiteNode):
         y = float(enc.position[0]) if len(enc.position) else float('nan')
         p1 = cv.gauge(float(pa.fluid_pressure), self.atm)
         p2 = cv.gauge(float(pb.fluid_pressure), self.atm)
-        verdict = self.guard.sample(k, self._now(enc), y, p1, p2)
+        conflict = k in self._slots.conflicted
+        nan = math.nan
+        verdict = self.guard.sample(k, self._now(enc), *((nan, nan, nan) if conflict
+                                                         else (y, p1, p2)))
         if verdict == Verdict.INVALID:
             self.observer.reset()
-            self.diag.set(ERROR, f'sample {k} has a non-finite value (y={y}, p1={p1}, p2={p2}): '
-                                 'NaN estimate; re-initialising on the next valid sample')
-            nan = math.nan
+            reason = ('two different messages for it on one topic (a second writer?)'
+                      if conflict else self.guard.reason)
+            self.diag.set(ERROR, f'sample {k}: {reason}: NaN estimate; '
+                                 're-initialising on the next valid sample')
             self.pub.publish(self._est.encode(enc.stamp_ns, enc.frame_id,
                                               (nan, nan, nan, nan, y, p1, p2)))
             return
         if verdict == Verdict.RESTART:
             if self.estimates:
                 self.restarts += 1
-                self.diag.set(WARN, f'stream restarted at sample {k}: observer re-initialised')
+                self.diag.set(WARN, f'stream restarted at sample {k} ({self.guard.reason}): '
+                                    'observer re-initialised')
             self.observer.reset()
         elif self.diag.level != OK:
             self.diag.set(OK, 'running')

@@ -213,6 +213,13 @@ class PlantNode(runtime.SuiteNode):
         except (ValueError, TypeError) as err:
             self.finish(runtime.EXIT_CONFIG, f'invalid /barrel/run_config: {err}')
             return
+        if self.common.run_id and cfg.run_id != self.common.run_id:
+            self.finish(runtime.EXIT_FAILURE,
+                        f'a run configuration of another run ({cfg.run_id!r}, not '
+                        f'{self.common.run_id!r}) is on ROS_DOMAIN_ID {self.domain_id()}: two '
+                        'runs on one domain would mix; stop the other run or use another '
+                        'domain')
+            return
         if cfg.seed != self.common.seed:
             self.finish(runtime.EXIT_CONFIG,
                         f'the run config has seed {cfg.seed} but parameter seed is '

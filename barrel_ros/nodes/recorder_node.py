@@ -15,14 +15,22 @@ Headerless messages (valve command, run config) get the time DDS received them (
 ``received_timestamp`` of the message info, system clock = the node's ROS time), or in
 lockstep the node's sim time when taken.
 
+**Hostile input.** Every message received is written or dropped and counted, never allowed to
+break the bag: a header stamp outside what a bag can hold (negative, or beyond 2⁶³ ns) is
+recorded at its receive time instead (counted in ``restamped``), a message the bag writer
+refuses is dropped (counted in ``dropped``).
+
 The pending MCAP chunk is flushed every ``flush_period`` seconds (wall clock), so a hard kill
 loses at most about that much; SIGINT/SIGTERM drain what DDS still holds, then finalise the bag
-(summary, chunk index, ``metadata.yaml``).
+(summary, chunk index, ``metadata.yaml``). The bag is finalised in the node's shutdown, which
+runs in a ``finally`` (:func:`~barrel_ros.nodes.runtime.run`): an exception anywhere still
+leaves a finalised bag.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import sys
 import time
 from typing import Any
@@ -30,6 +38,7 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64, String
 
@@ -39,7 +48,7 @@ from barrel_ros.core import contract
 from barrel_ros.core.config import spec
 from barrel_ros.nodes import conversions as cv
 from barrel_ros.nodes import runtime
-from barrel_ros.nodes.runtime import ERROR, OK
+from barrel_ros.nodes.runtime import ERROR, OK, WARN
 
 USAGE = """usage: recorder --ros-args -p bag:=DIR [-p flush_period:=1.0] [-p batch_period:=0.02]
 
@@ -57,6 +66,8 @@ _STAMPED = {'sensor_msgs/msg/JointState', 'sensor_msgs/msg/FluidPressure',
             'diagnostic_msgs/msg/DiagnosticArray'}
 #: Subscriber history depth: the recorder must never drop a sample while it catches up.
 DEPTH = 5000
+#: Log times a bag can hold: MCAP stores them as unsigned 64-bit, rosbags as signed [ns].
+_MAX_LOG_NS = 2**63 - 1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -102,9 +113,12 @@ class RecorderNode(runtime.SuiteNode):
             raise runtime.StartupError(f'recorder: {err}') from err
         self.bag = bag
         self.received = 0
+        self.restamped = 0
+        self.dropped = 0
         self.lockstep = runtime.declare_string(
             self, 'mode', 'realtime', 'Time mode (lockstep: headerless messages get sim time)',
             choices=runtime.MODES) == 'lockstep'
+        self.run_id = runtime.declare_run_id(self)
         self._last_rx = time.monotonic()
         self._inputs: list[tuple[int, contract.Topic, bool, Any]] = []
         subs = []
@@ -131,11 +145,35 @@ class RecorderNode(runtime.SuiteNode):
         self._record_batch()
 
     def _record_batch(self) -> int:
+        """Take what DDS queued on every topic and write it, sorted by log time."""
+        batch = self._take_batch()
+        if not batch:
+            return 0
+        batch.sort(key=lambda m: (m[0], m[1]))
+        write = self.writer.write
+        for stamp, _, name, data in batch:
+            try:
+                write(name, stamp, data)
+            except (BagError, ValueError, OverflowError) as err:
+                self.dropped += 1
+                self.diag.set(WARN, f'dropped a message on {name} the bag refused ({err})')
+            except OSError as err:
+                raise runtime.RunError(f'recorder: cannot write {self.bag}: {err}') from err
+        self.received += len(batch)
+        if any(m[2] != contract.DIAGNOSTICS.name for m in batch):
+            self._last_rx = time.monotonic()
+        return len(batch)
+
+    def _take_batch(self) -> list[tuple[int, int, str, bytes]]:
+        """``(log time [ns], topic order, topic, CDR bytes)`` of every queued message."""
         batch: list[tuple[int, int, str, bytes]] = []
         clock_now: int | None = None
         for order, topic, stamped, sub in self._inputs:
             for data, info in runtime.take_all(sub):
                 stamp = cv.raw_stamp_ns(data) if stamped else None
+                if stamp is not None and not 0 <= stamp <= _MAX_LOG_NS:
+                    self.restamped += 1
+                    stamp = None
                 if stamp is None:
                     if self.lockstep:
                         if clock_now is None:
@@ -143,25 +181,31 @@ class RecorderNode(runtime.SuiteNode):
                         stamp = clock_now
                     else:
                         stamp = int(info['received_timestamp'])
+                if topic is contract.RUN_CONFIG:
+                    self._check_run_config(data)
                 batch.append((stamp, order, topic.name, data))
                 if stamped and topic is not contract.DIAGNOSTICS:
                     self.running = True
-        if not batch:
-            return 0
-        batch.sort(key=lambda m: (m[0], m[1]))
-        write = self.writer.write
+        return batch
+
+    def _check_run_config(self, data: bytes) -> None:
+        """A run configuration of another run on the domain: record it, then stop (runs mix)."""
+        if not self.run_id:
+            return
         try:
-            for stamp, _, name, data in batch:
-                write(name, stamp, data)
-        except BagError as err:
-            raise runtime.RunError(f'recorder: {err}') from err
-        self.received += len(batch)
-        if any(m[2] != contract.DIAGNOSTICS.name for m in batch):
-            self._last_rx = time.monotonic()
-        return len(batch)
+            other = str(json.loads(deserialize_message(data, String).data).get('run_id', ''))
+        except (ValueError, TypeError, AttributeError) as err:
+            other = f'unreadable ({err})'
+        if other != self.run_id and self.exit_code is None:
+            reason = (f'a run configuration of another run ({other!r}, not {self.run_id!r}) is '
+                      f'on ROS_DOMAIN_ID {self.domain_id()}: two runs on one domain would mix; '
+                      'the bag is finalised with what was recorded')
+            self.diag.set(ERROR, reason)
+            self.finish(runtime.EXIT_FAILURE, reason)
 
     def _refresh(self) -> None:
         self.diag.values = {'bag': self.bag, 'messages': str(self.received),
+                            'restamped': str(self.restamped), 'dropped': str(self.dropped),
                             **{t: str(n) for t, n in self.writer.counts.items()}}
 
     def _flush(self) -> None:

@@ -29,9 +29,10 @@ import math
 import os
 import signal
 import sys
+import threading
 import time
+import traceback
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from types import FrameType
 from typing import Any
 
 import rclpy
@@ -71,6 +72,8 @@ LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR', STALE: 'STALE'}
 
 #: The sample-triggered nodes and the plant's startup handshake depend on these names.
 HARDWARE_ID = 'barrel_ros'
+#: How often every node looks for a second node of the suite's names on its domain [s].
+GRAPH_CHECK_PERIOD = 0.5
 
 
 class StartupError(Exception):
@@ -385,8 +388,34 @@ class SuiteNode(Node):
         from rclpy.clock import Clock  # noqa: PLC0415
         from rclpy.clock_type import ClockType  # noqa: PLC0415
 
-        self._ready_timer = self.create_timer(0.1, self._report_ready,
-                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._ready_timer = self.create_timer(0.1, self._report_ready, clock=steady)
+        self._graph_timer = self.create_timer(GRAPH_CHECK_PERIOD, self.check_graph, clock=steady)
+
+    def domain_id(self) -> int:
+        """The ROS domain this node is on."""
+        return int(self.context.get_domain_id())
+
+    def check_graph(self) -> None:
+        """Stop the run if a second node of this suite's names is on the domain (runs mixing).
+
+        Two runs on one domain would exchange samples and commands: a node that sees another
+        node with its own name, or with the name of one of ``suite_nodes``, fails safe and
+        stops with an error naming the domain.
+        """
+        watched = self.suite_nodes | {self.get_name()}
+        counts: dict[str, int] = {}
+        for name, _ns in self.get_node_names_and_namespaces():
+            if name in watched:
+                counts[name] = counts.get(name, 0) + 1
+        twice = sorted(n for n, c in counts.items() if c > 1)
+        if twice and self.exit_code is None:
+            reason = (f'a second {twice[0]!r} node is on ROS_DOMAIN_ID {self.domain_id()}: two '
+                      'runs on one domain would mix their samples and commands; stop the other '
+                      'run or use another domain (barrel_launch picks a free one)')
+            self.fail_safe(reason)
+            self._diag.set(ERROR, reason)
+            self.finish(EXIT_FAILURE, reason)
 
     def links_pending(self) -> str:
         """'' when every expected link is matched, else what is missing."""
@@ -467,6 +496,22 @@ class SuiteNode(Node):
     def on_shutdown(self) -> None:
         """Called once, with the context still valid, before the node is destroyed."""
 
+    def on_stop_signal(self, name: str) -> None:
+        """Called from the signal thread the moment SIGINT/SIGTERM arrives (keep it short).
+
+        The controller publishes 0 V here. The spin loop ends its slice right after.
+
+        Args:
+            name: The signal's name.
+        """
+
+    def fail_safe(self, reason: str) -> None:
+        """The first act of every way the run ends, before anything is drained (idempotent).
+
+        Args:
+            reason: Why the run ends (one line).
+        """
+
     def flush_publishers(self, timeout: float = 3.0) -> None:
         """Wait (bounded) until every reliable reader acknowledged what this node published.
 
@@ -509,12 +554,52 @@ def take_all(sub: Subscription) -> list[tuple[bytes, dict[str, Any]]]:
     return out
 
 
-def _install_signal_handlers(stop: list[str]) -> None:
-    def handler(signum: int, _frame: FrameType | None) -> None:
-        stop.append(signal.Signals(signum).name)
+class StopSignals:
+    """SIGINT/SIGTERM, acted on by a thread of their own so the reaction does not wait for the loop.
 
-    signal.signal(signal.SIGINT, handler)
-    signal.signal(signal.SIGTERM, handler)
+    Python runs its signal handlers only between bytecodes of the main thread, which can be
+    blocked in the executor's C++ wait for a whole spin slice. So the C-level handler's wake-up
+    byte (:func:`signal.set_wakeup_fd`, written at once by whichever thread the kernel
+    delivered the signal to) is read by a daemon thread, which records the signal, calls
+    :meth:`SuiteNode.on_stop_signal` (the controller publishes 0 V there, within a sample
+    period of the signal) and ends the current spin slice. The Python-level handler only
+    records the signal, in case the thread has not.
+    """
+
+    def __init__(self) -> None:
+        self.received: list[str] = []
+        self.node: SuiteNode | None = None
+        read_fd, write_fd = os.pipe()
+        os.set_blocking(write_fd, False)
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, self._handler)
+        signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
+        self._thread = threading.Thread(target=self._wait, args=(read_fd,),
+                                        name='stop-signals', daemon=True)
+        self._thread.start()
+
+    def _handler(self, signum: int, _frame: object) -> None:
+        if not self.received:
+            self.received.append(signal.Signals(signum).name)
+
+    def _wait(self, read_fd: int) -> None:
+        while True:
+            data = os.read(read_fd, 64)
+            if not data:
+                return
+            for signum in data:
+                if signum in (signal.SIGINT, signal.SIGTERM):
+                    self._act(signal.Signals(signum).name)
+
+    def _act(self, name: str) -> None:
+        self.received.append(name)
+        node = self.node
+        if node is not None:
+            node.on_stop_signal(self.received[0])
+            node.wake_loop()
+
+    def __bool__(self) -> bool:
+        return bool(self.received)
 
 
 def make_executor(kind: str) -> Any:
@@ -537,7 +622,14 @@ def wants_help(argv: Sequence[str], usage: str) -> bool:
 
 def run(factory: Callable[[], SuiteNode], *, usage: str, argv: Sequence[str] | None = None,
         executor_kind: str = 'events', poll: float = 0.05) -> int:
-    """Run one node until it finishes or SIGINT/SIGTERM, then shut down cleanly.
+    """Run one node until it finishes, fails or is stopped, then shut down cleanly.
+
+    Whatever ends the loop — the node finishing, SIGINT/SIGTERM (taken at once by
+    :class:`StopSignals`), a :class:`RunError`, or any other exception raised by a callback —
+    the node's :meth:`SuiteNode.fail_safe` runs first (the controller's 0 V), then, in a
+    ``finally``, the drain, the flush of the publishers, :meth:`SuiteNode.on_shutdown` (the
+    recorder finalises its bag) and the destruction of the node, each step guarded so a
+    failing one does not skip the next.
 
     Args:
         factory: Builds the node (after ``rclpy.init``); raises :class:`StartupError` or a
@@ -545,19 +637,19 @@ def run(factory: Callable[[], SuiteNode], *, usage: str, argv: Sequence[str] | N
         usage: Text printed for ``--help``.
         argv: Process arguments (default ``sys.argv``).
         executor_kind: ``events`` or ``single``.
-        poll: Longest time one ``spin_once`` blocks [s] (bounds the reaction to a signal).
+        poll: Longest time one spin slice blocks [s].
 
     Returns:
-        The process exit status.
+        The process exit status: :data:`EXIT_OK`, :data:`EXIT_FAILURE` or :data:`EXIT_CONFIG`.
     """
     args = list(sys.argv if argv is None else argv)
     if wants_help(args, usage):
         return EXIT_OK
-    stop: list[str] = []
-    _install_signal_handlers(stop)
+    stop = StopSignals()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node: SuiteNode | None = None
-    code = EXIT_OK
+    executor: Any = None
+    code = EXIT_FAILURE
     try:
         try:
             node = factory()
@@ -567,6 +659,7 @@ def run(factory: Callable[[], SuiteNode], *, usage: str, argv: Sequence[str] | N
         except BarrelError as err:
             print(f'error: configuration: {err}', file=sys.stderr)
             return EXIT_CONFIG
+        stop.node = node
         executor = make_executor(os.environ.get('BARREL_ROS_EXECUTOR', executor_kind))
         executor.add_node(node)
         # Everything built so far (rclpy, numpy, numba's compiled kernels, the node) lives for
@@ -576,36 +669,68 @@ def run(factory: Callable[[], SuiteNode], *, usage: str, argv: Sequence[str] | N
         gc.collect()
         gc.freeze()
         node.get_logger().info('started')
-        try:
-            while not stop and node.exit_code is None and ok():
-                spin_slice(executor, node, poll)
-        except RunError as err:
-            node.get_logger().error(str(err))
-            node.finish(EXIT_FAILURE, str(err))
-        except (KeyboardInterrupt, ExternalShutdownException):
-            stop.append('interrupt')
-        t_stop = time.monotonic()
-        if stop:
-            node.get_logger().info(f'stopping on {stop[0]}')
-            node.drain(executor)
-        code = node.exit_code if node.exit_code is not None else EXIT_OK
-        if node.exit_reason and code == EXIT_OK:
-            node.get_logger().info(node.exit_reason)
-        elif node.exit_reason:
-            node.get_logger().error(node.exit_reason)
-            print(f'error: {node.get_name()}: {node.exit_reason}', file=sys.stderr)
-        node.flush_publishers()
-        t_flushed = time.monotonic()
-        node.on_shutdown()
-        executor.remove_node(node)
-        executor.shutdown(timeout_sec=1.0)
-        node.get_logger().info(f'stopped (exit status {code}) in '
-                               f'{time.monotonic() - t_stop:.2f} s, '
-                               f'{t_flushed - t_stop:.2f} s of it draining and flushing')
+        _spin(executor, node, stop, poll)
     finally:
         if node is not None:
-            node.destroy_node()
+            code = _shut_down(node, executor, stop)
         try_shutdown()
+    return code
+
+
+def _spin(executor: Any, node: SuiteNode, stop: StopSignals, poll: float) -> None:
+    """The loop: spin slices until the node finishes or a stop is asked; failures finish it."""
+    try:
+        while not stop and node.exit_code is None and ok():
+            spin_slice(executor, node, poll)
+    except RunError as err:
+        node.fail_safe(str(err))
+        node.finish(EXIT_FAILURE, str(err))
+    except ExternalShutdownException:
+        stop.received.append('external shutdown')
+    except Exception as err:  # noqa: BLE001 - any callback's exception: fail safe, then report
+        reason = f'unexpected {type(err).__name__} in a callback: {err}'
+        node.fail_safe(reason)
+        traceback.print_exc(file=sys.stderr)
+        node.finish(EXIT_FAILURE, reason)
+
+
+def _shut_down(node: SuiteNode, executor: Any, stop: StopSignals) -> int:
+    """Fail safe, drain, flush, ``on_shutdown``, destroy: each step runs whatever the others do.
+
+    Returns:
+        The exit status.
+    """
+    t_stop = time.monotonic()
+    steps: list[tuple[str, Callable[[], object]]] = [
+        ('fail-safe', lambda: node.fail_safe(stop.received[0] if stop else
+                                             node.exit_reason or 'the run ended'))]
+    if stop:
+        node.get_logger().info(f'stopping on {stop.received[0]}')
+        if executor is not None:
+            steps.append(('drain', lambda: node.drain(executor)))
+    steps += [('flush', node.flush_publishers), ('shutdown', node.on_shutdown)]
+    if executor is not None:
+        steps += [('executor', lambda: (executor.remove_node(node),
+                                        executor.shutdown(timeout_sec=1.0)))]
+    failed = ''
+    for what, step in steps:
+        try:
+            step()
+        except Exception as err:  # noqa: BLE001 - a failing step must not skip the next
+            failed = failed or f'{what} failed: {type(err).__name__}: {err}'
+            print(f'error: {node.get_name()}: {what} failed: {type(err).__name__}: {err}',
+                  file=sys.stderr)
+    code = node.exit_code if node.exit_code is not None else EXIT_OK
+    if failed and code == EXIT_OK:
+        code = EXIT_FAILURE
+    if node.exit_reason and code == EXIT_OK:
+        node.get_logger().info(node.exit_reason)
+    elif node.exit_reason:
+        node.get_logger().error(node.exit_reason)
+        print(f'error: {node.get_name()}: {node.exit_reason}', file=sys.stderr)
+    node.get_logger().info(f'stopped (exit status {code}) in '
+                           f'{time.monotonic() - t_stop:.2f} s')
+    node.destroy_node()
     return code
 
 
@@ -668,6 +793,7 @@ class Common:
         controller: ``smc`` or ``pivf``.
         preset: Controller preset name or YAML path.
         duration: Run length [s] (0 = the trajectory's own).
+        run_id: This run's identity ('' = none); a run configuration with another is refused.
     """
 
     mode: str
@@ -680,6 +806,7 @@ class Common:
     controller: str
     preset: str
     duration: float
+    run_id: str = ''
 
 
 def declare_common(node: Node) -> Common:
@@ -707,11 +834,19 @@ def declare_common(node: Node) -> Common:
                             'Controller preset: a shipped name (tuned, paper) or a YAML path')
     duration = declare_number(node, 'duration', 0.0, 's', (0.0, 86400.0),
                               "Run length (0 = the trajectory's own duration)")
+    run_id = declare_run_id(node)
     rig = load_rig_parameters(path or None)
-    return Common(mode=mode, seed=int(seed), rig_params_path=path, rig=rig,
+    return Common(run_id=run_id, mode=mode, seed=int(seed), rig_params_path=path, rig=rig,
                   sample_period=rig.sensors.sample_period, atmospheric=rig.oil.atmospheric,
                   trajectory=trajectory, controller=controller, preset=preset,
                   duration=float(duration))
+
+
+def declare_run_id(node: Node) -> str:
+    """Declare and read ``run_id`` (set by barrel_launch; '' = no check)."""
+    return declare_string(node, 'run_id', '',
+                          "This run's identity (barrel_launch sets it): a run configuration "
+                          "with another run_id on the domain stops the node ('' = no check)")
 
 
 def sample_qos(topic: contract.Topic) -> Any:
@@ -748,14 +883,22 @@ def publisher_qos(topic: contract.Topic, lockstep: bool) -> Any:
 class SampleSlots:
     """The messages of one sample from several topics, joined by sample index.
 
-    Messages of sample k (``header.frame_id``) are collected in ``width`` slots until the node
-    closes k; messages of samples already closed are ignored, and at most ``buffer``
-    incomplete samples are kept (the oldest is dropped first), so a lost message cannot grow
-    the table.
+    Messages of sample k (``header.frame_id``, parsed by :func:`contract.parse_index`) are
+    collected in ``width`` slots until the node closes k; at most ``buffer`` incomplete samples
+    are kept (the oldest is dropped first), so a lost message cannot grow the table.
+
+    Indices are hostile input: a malformed ``frame_id`` (−1) is counted in :attr:`malformed`
+    and dropped; a message of a sample already closed, up to ``buffer`` samples back, is a
+    late duplicate and dropped (counted in :attr:`stale`); one more than ``buffer`` samples
+    back is a *stream break* (a restarted writer, or a stray sample far ahead that was closed):
+    the table starts afresh from it (counted in :attr:`resets`), so a single sample far ahead
+    can never make every later sample look old. A second message for a slot already filled is
+    a conflict (two writers disagree about sample k): the first is kept, the sample is marked
+    in :attr:`conflicted` (the node treats it as invalid) and counted in :attr:`conflicts`.
 
     Args:
         width: Slots per sample.
-        buffer: Most incomplete samples kept.
+        buffer: Most incomplete samples kept, and how far back a sample is a late duplicate.
     """
 
     def __init__(self, width: int, buffer: int = 64) -> None:
@@ -763,16 +906,33 @@ class SampleSlots:
         self.buffer = buffer
         self.pending: dict[int, list[object]] = {}
         self.done = -1
+        self.malformed = 0
+        self.stale = 0
+        self.resets = 0
+        self.conflicts = 0
+        self.conflicted: set[int] = set()
 
     def put(self, k: int, slot: int, value: object) -> list[object] | None:
-        """Store ``value`` in ``slot`` of sample ``k``; its slots, or ``None`` if k is closed."""
-        if k <= self.done:
+        """Store ``value`` in ``slot`` of sample ``k``; its slots, or ``None`` if dropped."""
+        if k < 0:
+            self.malformed += 1
             return None
+        if k <= self.done:
+            if self.done - k <= self.buffer:
+                self.stale += 1
+                return None
+            self.pending.clear()
+            self.done = k - 1
+            self.resets += 1
         entry = self.pending.get(k)
         if entry is None:
             if len(self.pending) >= self.buffer:
                 del self.pending[min(self.pending)]
             entry = self.pending[k] = [None] * self.width
+        elif entry[slot] is not None:
+            self.conflicts += 1
+            self.conflicted.add(k)
+            return None
         entry[slot] = value
         return entry
 
@@ -781,3 +941,5 @@ class SampleSlots:
         self.done = k
         for i in [i for i in self.pending if i <= k]:
             del self.pending[i]
+        if self.conflicted:
+            self.conflicted = {i for i in self.conflicted if i > k}

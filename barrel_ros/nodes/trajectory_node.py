@@ -21,6 +21,14 @@ controller waits for it, the plant for the command, and the data stay the same.)
 
 It exits with status 0 once it has seen the encoder sample of the run's last sample (the run
 config's duration), all references delivered.
+
+Indices are hostile input: a ``frame_id`` that is not a sample index, or an encoder angle that
+is not possible for the rig (outside its mechanical range, or not finite), is counted and
+skipped; an index more than ``safety.stale_periods`` ahead of the latest, or any index behind
+it, is taken only once the next sample continues from it (a stream that really jumped: samples
+lost, or a rig that restarted its count, on which the timeline continues where it was), so a
+single stray sample can neither end the run nor move its timeline. The level returns to OK
+with the next valid sample.
 """
 
 from __future__ import annotations
@@ -37,6 +45,7 @@ from std_msgs.msg import String
 
 from barrel_ros.core import contract
 from barrel_ros.core.config import spec
+from barrel_ros.core.control.safety import GuardParams, SampleLimits
 from barrel_ros.core.control.trajectory import (
     TRAJECTORY_KINDS,
     Trajectory,
@@ -103,13 +112,16 @@ class TrajectoryNode(runtime.SuiteNode):
         self.config = RunConfig(
             trajectory=c.trajectory, controller=c.controller, preset=c.preset, seed=c.seed,
             trajectory_params=self.params, rig_params=c.rig_params_path or None,
-            duration=c.duration if c.duration > 0.0 else None)
+            duration=c.duration if c.duration > 0.0 else None, run_id=c.run_id)
         self.config.validate()
         nominal = make_trajectory(c.trajectory, self.params)  # fails here, at start-up
         duration = c.duration if c.duration > 0.0 else nominal.duration
         self.samples = round(duration / c.sample_period)
         self.ts = c.sample_period
         self.settings = TrajectorySettings(**runtime.declare_section(self, TrajectorySettings))
+        guard = GuardParams(**runtime.declare_section(self, GuardParams, 'safety'))
+        self.max_jump = guard.stale_periods
+        self.sample_limits = SampleLimits.for_rig(c.rig, guard)
         self.lockstep = c.mode == 'lockstep'
         if not self.lockstep and self.settings.poll_period >= self.settings.preview // 2 * self.ts:
             msg = (f'trajectory: poll_period ({self.settings.poll_period:g} s) must be shorter '
@@ -125,6 +137,9 @@ class TrajectoryNode(runtime.SuiteNode):
         self._limits = TrajectoryLimits()
         self._check_rest: float | None = None  # start [s] of the part still to check
         self.skipped = 0
+        self.out_of_sequence = 0
+        self.rebased = 0
+        self._jump: int | None = None  # an out-of-sequence index, taken if the next follows it
         self._ref = wire.NamedVectorEncoder(contract.REFERENCE.field_names)
         self.pub_ref = self.create_publisher(
             JointState, contract.REFERENCE.name,
@@ -154,7 +169,9 @@ class TrajectoryNode(runtime.SuiteNode):
                             'first_sample': str(self.first_index),
                             'last_sample': str(self.last_index),
                             'published_to': str(self.published),
-                            'samples': str(self.samples), 'skipped_invalid': str(self.skipped)}
+                            'samples': str(self.samples), 'skipped_invalid': str(self.skipped),
+                            'out_of_sequence': str(self.out_of_sequence),
+                            'rebased': str(self.rebased)}
 
     def on_deadline(self, now: float) -> None:
         """Take the encoder samples that arrived, refill the references."""
@@ -174,29 +191,68 @@ class TrajectoryNode(runtime.SuiteNode):
             self.diag.set(WARN, f'malformed encoder message ({err}): skipped')
             return
         k = cv.index_of_text(msg.frame_id)
-        values = msg.position
-        valid = k >= 0 and bool(values) and _finite(values[0])
-        if self.trajectory is None:
-            if not valid:
-                self.skipped += 1
-                self.diag.set(WARN, f'encoder sample {k} is invalid: waiting for a valid one')
-                return
-            if self.suite_nodes and not self.ready:
-                return  # HIL: the rig streams already; start once our readers are matched
-            self._start(k, values[0])
-            if self.trajectory is None:
-                return
-        elif not valid:
-            self.skipped += 1  # its reference went out ahead; the controller sees the NaN
-            self.diag.set(WARN, f'encoder sample {k} is invalid')
+        if not self._accept(k, msg):
+            return
         if k <= self.last_index:
             return
+        if self.diag.level != OK:
+            self.diag.set(OK, f'running (sample {k})')
         self.last_index, self.last_stamp = k, msg.stamp_ns
         self._refill()
         if self._check_rest is not None:
             self._finish_check()
         if self.exit_when_done and k - self.first_index + 1 >= self.samples:
             self.finish(runtime.EXIT_OK, f'trajectory complete: {self.samples} samples')
+
+    def _accept(self, k: int, msg: wire.JointPositions) -> bool:
+        """Whether encoder sample ``k`` is taken (valid, the run started, in sequence)."""
+        values = msg.position
+        lim = self.sample_limits
+        angle = values[0] if values else math.nan
+        valid = k >= 0 and lim.min_angle <= angle <= lim.max_angle  # False for NaN too
+        if not valid:
+            # after the start its reference went out ahead; the observer and controller
+            # reject the sample themselves
+            self.skipped += 1
+            self.diag.set(WARN, f'encoder sample {msg.frame_id[:40]!r} is invalid (angle '
+                                f'{angle!r} rad): skipped')
+            return False
+        if self.trajectory is None:
+            if self.suite_nodes and not self.ready:
+                return False  # HIL: the rig streams already; start once our readers match
+            self._start(k, angle)
+            return self.trajectory is not None
+        return self._in_sequence(k)
+
+    def _in_sequence(self, k: int) -> bool:
+        """Whether sample ``k`` continues the stream (else it is counted and held back).
+
+        An index more than ``safety.stale_periods`` ahead of the latest, or behind it by more
+        than that, is held back; it is taken when the next sample follows it. Behind: the
+        timeline is re-based to continue where it was (a rig that restarted its count).
+        """
+        last = self.last_index
+        if last - self.max_jump <= k <= last + self.max_jump:
+            self._jump = None
+            return True
+        if self._jump is not None and k == self._jump + 1:
+            self._jump = None
+            if k < last:
+                elapsed = last - self.first_index + 1
+                self.first_index = k - elapsed
+                self.published = k - 1
+                self.rebased += 1
+                self.last_index = k - 1
+                self.diag.set(WARN, f'the encoder index went back from {last} to {k}: the '
+                                    'timeline continues from where it was')
+            else:
+                self.diag.set(WARN, f'the encoder index jumped from {last} to {k}: '
+                                    f'{k - last - 1} samples lost')
+            return True
+        self._jump = k
+        self.out_of_sequence += 1
+        self.diag.set(WARN, f'encoder sample {k} is out of sequence (latest {last}): held back')
+        return False
 
     def _start(self, k: int, angle: float) -> None:
         """Build the trajectory from the first sample's angle, checked before it is published.

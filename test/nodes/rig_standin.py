@@ -9,8 +9,9 @@ Fault injection for the safety tests, counted in ticks after the first command a
 loop is closed by then): ``--pause-at K --pause-len P`` stops publishing sensors for P periods
 (the physics and the command intake go on); ``--nan-at J --nan-len L`` publishes a NaN encoder
 angle for L ticks. The sample index (``frame_id``) is the tick. On SIGINT/SIGTERM it writes
-``--out`` (JSON): every command received with the tick it arrived in, the tick of the first
-command, and the tick count.
+``--out`` (JSON): every command received with the tick it arrived in (and, in
+``command_times_ns``, its arrival on the system-wide monotonic clock, for fail-safe timing), the
+tick of the first command, and the tick count.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import json
 import math
 import signal
 import sys
+import time
 from pathlib import Path
 
 import rclpy
@@ -57,6 +59,7 @@ def main() -> int:
     held = [rig.hold_point.command]
     tick = [0]
     commands: list[tuple[int, float]] = []
+    command_times: list[int] = []
     first = [-1]
     enc = JointState(name=['barrel_elevation'])
     pa, pb = FluidPressure(), FluidPressure()
@@ -71,6 +74,7 @@ def main() -> int:
         if first[0] < 0:
             first[0] = tick[0]
         commands.append((tick[0], float(msg.data)))
+        command_times.append(time.monotonic_ns())
         if math.isfinite(msg.data):
             held[0] = max(-10.0, min(10.0, float(msg.data)))
 
@@ -108,7 +112,8 @@ def main() -> int:
             executor.spin_once(timeout_sec=0.05)
     finally:
         args.out.write_text(json.dumps({'ticks': tick[0], 'first_command': first[0],
-                                        'commands': commands}),
+                                        'commands': commands,
+                                        'command_times_ns': command_times}),
                             encoding='utf-8')
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()

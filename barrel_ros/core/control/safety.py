@@ -1,14 +1,30 @@
-"""Safety supervision of the sensor stream, shared by the observer and controller nodes.
+"""Safety supervision of the sensor stream, shared by the observer, the controller and the loop.
 
-:class:`StreamGuard` decides, sample by sample, whether the sensor stream is usable: a sample
-is *invalid* if the encoder angle or a pressure is NaN/inf; the stream is *broken* before a
-sample whose index jumps by more than ``stale_periods`` (samples were lost) or which arrives
-more than ``stale_periods`` sample periods after the previous one; and the stream is *stale*
-when no sample arrived for ``stale_periods`` periods (checked by a timer). The observer and the
-controller apply the same rule to the same stream, so both restart together: the observer
-re-initialises from the first valid sample after a break, and the controller commands 0 V from
-the break until ``recovery_samples`` consecutive valid samples have passed, then zeroes its
-integrators and resumes.
+**Plausibility, not only finiteness.** A sensor sample is *invalid* when it is impossible for
+this rig and these sensors (:class:`SampleLimits`, derived from the rig parameters and the
+``safety.*`` margins):
+
+* an encoder angle outside the mechanical range ``0 … linkage.angle_max`` widened by
+  ``safety.angle_margin`` (an end-stop impact penetrates by far less);
+* an angle step from the previous valid sample larger than the rig's top speed
+  ``safety.max_rate`` allows in the samples between them, plus two encoder counts (one for the
+  rounding of each sample);
+* a port pressure below 0 Pa absolute, or above the transducer's full scale widened by
+  ``safety.pressure_margin`` of full scale (a gauge transducer saturates at full scale);
+* NaN or infinite values (of the sample, and of the estimate where one is checked).
+
+:class:`StreamGuard` applies these checks sample by sample and follows the stream's continuity:
+the stream is *broken* by an invalid sample, by an index that jumps more than
+``stale_periods`` ahead or goes backwards (a stream break: another writer, a restarted rig), by
+a silence of more than ``stale_periods`` periods, and a stale stream is seen by
+:meth:`StreamGuard.is_stale`. The first valid sample after a break *restarts* the stream: the
+observer re-initialises from it (and never integrates an invalid sample), and the angle-step
+check starts again from it.
+
+:class:`CommandGate` is the controller's side of the same rule, used by the controller node
+and by the offline loop alike (so ``simulate`` and the nodes agree): from a break until
+``recovery_samples`` consecutive valid samples have passed, every sample gets 0 V; then the
+integrators are zeroed and control resumes.
 
 :func:`soft_limit` keeps the command from driving the barrel further past a soft angle limit.
 """
@@ -17,8 +33,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import TYPE_CHECKING
 
 from barrel_ros.core.config import spec
+
+if TYPE_CHECKING:
+    from barrel_ros.core.rig.params import RigParameters
 
 _DEG = math.pi / 180.0
 
@@ -28,17 +48,24 @@ class GuardParams:
     """Stream supervision (the ``safety.*`` parameters of the observer and controller).
 
     Attributes:
-        stale_periods: A stream with no sample for this many sample periods is stale.
-        recovery_samples: Consecutive valid samples required before control resumes.
+        stale_periods: A stream with no sample for this many sample periods is stale; an index
+            jump larger than this is a stream break [samples].
+        recovery_samples: Consecutive valid samples required before control resumes [samples].
         soft_min_angle: Soft lower angle limit: below it, commands that lower the barrel are
             replaced by 0 V [rad].
         soft_max_angle: Soft upper angle limit: above it, commands that raise the barrel are
             replaced by 0 V [rad].
+        angle_margin: Margin beyond the mechanical range (0 … ``linkage.angle_max``) within
+            which an encoder angle is still possible [rad].
+        max_rate: The rig's top speed: an angle step larger than this allows between two
+            samples (plus two encoder counts) is impossible [rad/s].
+        pressure_margin: Margin above the pressure transducers' full scale, as a fraction of
+            full scale, within which a reading is still possible [1].
     """
 
     stale_periods: int = spec(25, 'samples', (2, 10000), 'designed',
-                              'No sample for this many periods: the stream is stale',
-                              integer=True)
+                              'No sample for this many periods, or an index jump larger than '
+                              'this: the stream broke', integer=True)
     recovery_samples: int = spec(5, 'samples', (1, 100000), 'designed',
                                  'Consecutive valid samples before control resumes',
                                  integer=True)
@@ -46,6 +73,73 @@ class GuardParams:
                                  'Soft lower angle limit (inside the 0° end stop)')
     soft_max_angle: float = spec(74.0 * _DEG, 'rad', (0.02, 1.3089969389957472), 'designed',
                                  'Soft upper angle limit (inside the 75° end stop)')
+    angle_margin: float = spec(2.0 * _DEG, 'rad', (0.0, 0.5), 'designed',
+                               'Encoder angles beyond the mechanical range 0…linkage.angle_max '
+                               'by more than this are impossible')
+    max_rate: float = spec(2.0, 'rad/s', (0.01, 100.0), 'estimate',
+                           'Top speed of the rig (valve-flow limited: 1.23 rad/s measured on the '
+                           'emulator at +10 V); a larger angle step per period is impossible')
+    pressure_margin: float = spec(0.05, '1', (0.0, 1.0), 'designed',
+                                  'Readings above the transducer full scale by more than this '
+                                  'fraction of full scale are impossible')
+
+
+@dataclasses.dataclass(frozen=True)
+class SampleLimits:
+    """What a possible sensor sample looks like for one rig and its sensors (SI, gauge Pa).
+
+    Attributes:
+        min_angle: Lowest possible encoder angle [rad].
+        max_angle: Highest possible encoder angle [rad].
+        max_step: Largest possible angle change per sample period [rad].
+        step_slack: Added to every step bound: two encoder counts [rad].
+        min_pressure: Lowest possible port pressure, 0 Pa absolute [Pa gauge].
+        max_pressure: Highest possible port pressure [Pa gauge].
+    """
+
+    min_angle: float
+    max_angle: float
+    max_step: float
+    step_slack: float
+    min_pressure: float
+    max_pressure: float
+
+    @classmethod
+    def for_rig(cls, rig: RigParameters, guard: GuardParams | None = None) -> SampleLimits:
+        """The limits of ``rig`` with the margins of ``guard`` (defaults if ``None``)."""
+        g = guard or GuardParams()
+        s = rig.sensors
+        quantum = 2.0 * math.pi / (1 << s.encoder_bits)
+        return cls(min_angle=-g.angle_margin,
+                   max_angle=rig.linkage.angle_max + g.angle_margin,
+                   max_step=g.max_rate * s.sample_period, step_slack=2.0 * quantum,
+                   min_pressure=-rig.oil.atmospheric,
+                   max_pressure=s.pressure_range * (1.0 + g.pressure_margin))
+
+    def check(self, angle: float, p1: float, p2: float) -> str:
+        """``''`` if the sample is possible, else why not (one clause, degrees and MPa)."""
+        if not (math.isfinite(angle) and math.isfinite(p1) and math.isfinite(p2)):
+            return f'non-finite sample (angle={angle}, p1={p1}, p2={p2})'
+        if not self.min_angle <= angle <= self.max_angle:
+            return (f'impossible angle {_deg(angle)}° (possible: '
+                    f'{math.degrees(self.min_angle):.2f}…{math.degrees(self.max_angle):.2f}°)')
+        for name, p in (('p1', p1), ('p2', p2)):
+            if not self.min_pressure <= p <= self.max_pressure:
+                return (f'impossible pressure {name} = {_mpa(p)} MPa gauge (possible: '
+                        f'{self.min_pressure / 1e6:.3f}…{self.max_pressure / 1e6:.3f} MPa)')
+        return ''
+
+    def step_bound(self, samples: int) -> float:
+        """Largest possible angle change over ``samples`` sample periods [rad]."""
+        return self.max_step * samples + self.step_slack
+
+
+def _deg(angle: float) -> str:
+    return f'{math.degrees(angle):.4g}' if abs(angle) < 1e6 else f'{math.degrees(angle):.3e}'
+
+
+def _mpa(p: float) -> str:
+    return f'{p / 1e6:.4g}' if abs(p) < 1e12 else f'{p / 1e6:.3e}'
 
 
 class Verdict:
@@ -57,49 +151,101 @@ class Verdict:
 
 
 class StreamGuard:
-    """Track one sensor stream's validity and continuity.
+    """Track one sensor stream's plausibility and continuity.
 
     Args:
         stale_periods: Allowed silence / index jump [samples].
         sample_period: Ts [s].
+        limits: Plausibility limits (``None``: finiteness only).
+
+    Attributes:
+        reason: Why the latest sample was invalid, or why the stream restarted ('' if valid).
+        invalid_samples: Invalid samples so far.
+        breaks: Stream breaks so far.
     """
 
-    def __init__(self, stale_periods: int, sample_period: float) -> None:
+    def __init__(self, stale_periods: int, sample_period: float,
+                 limits: SampleLimits | None = None) -> None:
         self.stale_periods = stale_periods
         self.sample_period = sample_period
         self.stale_after = stale_periods * sample_period
+        self.limits = limits
         self.last_index: int | None = None
         self.last_arrival: float | None = None
+        self._anchor_index = 0      # latest valid sample (the angle-step check's origin)
+        self._anchor_angle = math.nan
         self.broken = True  # nothing received yet
         self.invalid_samples = 0
         self.breaks = 0
+        self.reason = ''
 
-    def sample(self, index: int, arrival: float, *values: float) -> str:
+    def sample(self, index: int, arrival: float, angle: float, p1: float, p2: float,
+               *extra: float) -> str:
         """Classify sample ``index`` arriving at ``arrival`` [s, node clock].
 
+        Args:
+            index: Sample index k.
+            arrival: Arrival time [s] (the sample time in lockstep and offline runs).
+            angle: Encoder angle [rad].
+            p1: Port A gauge pressure [Pa].
+            p2: Port B gauge pressure [Pa].
+            extra: Further values that must be finite (the estimate, for the controller).
+
         Returns:
-            :attr:`Verdict.INVALID` for a non-finite value (the stream is then broken),
+            :attr:`Verdict.INVALID` for an impossible sample (the stream is then broken),
             :attr:`Verdict.RESTART` for the first valid sample after a break (or the very
             first), else :attr:`Verdict.VALID`.
         """
-        gap = (self.last_index is not None and index - self.last_index > self.stale_periods) or (
-            self.last_arrival is not None and arrival - self.last_arrival > self.stale_after)
+        last = self.last_index
+        jump = last is not None and (index <= last or index - last > self.stale_periods)
+        silence = (self.last_arrival is not None
+                   and arrival - self.last_arrival > self.stale_after)
         self.last_index = index
         self.last_arrival = arrival
-        if gap and not self.broken:
-            self.breaks += 1
-            self.broken = True
-        for v in values:
-            if not math.isfinite(v):
-                self.invalid_samples += 1
-                if not self.broken:
-                    self.breaks += 1
-                self.broken = True
-                return Verdict.INVALID
+        if (jump or silence) and not self.broken:
+            self._break()
+        reason = self._implausible(index, angle, p1, p2, extra)
+        if reason:
+            self.invalid_samples += 1
+            if not self.broken:
+                self._break()
+            self.reason = reason
+            return Verdict.INVALID
+        self._anchor_index, self._anchor_angle = index, angle
         if self.broken:
             self.broken = False
+            self.reason = (f'index jumped from {last} to {index}' if jump else
+                           'no sample for more than '
+                           f'{self.stale_periods} periods' if silence else
+                           'first valid sample' if last is None else 'after invalid samples')
             return Verdict.RESTART
+        self.reason = ''
         return Verdict.VALID
+
+    def _implausible(self, index: int, angle: float, p1: float, p2: float,
+                     extra: tuple[float, ...]) -> str:
+        lim = self.limits
+        if lim is None:
+            if not (math.isfinite(angle) and math.isfinite(p1) and math.isfinite(p2)):
+                return f'non-finite sample (angle={angle}, p1={p1}, p2={p2})'
+        else:
+            reason = lim.check(angle, p1, p2)
+            if reason:
+                return reason
+            if not self.broken:
+                samples = max(index - self._anchor_index, 1)
+                step = angle - self._anchor_angle
+                if abs(step) > lim.step_bound(samples):
+                    return (f'impossible angle step of {_deg(step)}° in {samples} sample(s) '
+                            f'(the rig moves at most {_deg(lim.step_bound(samples))}°)')
+        for v in extra:
+            if not math.isfinite(v):
+                return f'non-finite estimate {extra}'
+        return ''
+
+    def _break(self) -> None:
+        self.breaks += 1
+        self.broken = True
 
     def is_stale(self, now: float) -> bool:
         """Whether no sample arrived for ``stale_periods`` periods by ``now``; marks a break."""
@@ -107,9 +253,106 @@ class StreamGuard:
             return False
         stale = now - self.last_arrival > self.stale_after
         if stale and not self.broken:
-            self.breaks += 1
-            self.broken = True
+            self._break()
         return stale
+
+
+class Gate:
+    """What :meth:`CommandGate.sample` decided beyond command / no command."""
+
+    NONE = ''
+    FAULT = 'fault'
+    RECOVERING = 'recovering'
+    RECOVERED = 'recovered'
+
+
+class CommandGate:
+    """The controller's safety rule: whether sample k may be controlled, or gets 0 V.
+
+    From a fault — an invalid sample, a stream break after control started, a stale stream —
+    every sample gets 0 V until ``recovery_samples`` consecutive valid samples have passed;
+    then control resumes (the caller zeroes the controller's integrators on
+    :attr:`Gate.FAULT` and :attr:`Gate.RECOVERED`). Before the first sample nothing is a
+    fault: the first valid sample starts control.
+
+    Args:
+        guard: The stream guard (plausibility limits and continuity).
+        recovery_samples: Consecutive valid samples before control resumes.
+
+    Attributes:
+        faulted: Not controlling: every sample gets 0 V.
+        started: Control has started (a first command was allowed).
+        valid_run: Consecutive valid samples so far.
+        faults: Faults so far.
+        event: What the latest call decided (:class:`Gate`).
+        message: One line for /diagnostics and the log, for a non-empty :attr:`event`.
+    """
+
+    def __init__(self, guard: StreamGuard, recovery_samples: int) -> None:
+        self.guard = guard
+        self.recovery_samples = recovery_samples
+        self.faulted = False
+        self.started = False
+        self.valid_run = 0
+        self.faults = 0
+        self.event = Gate.NONE
+        self.message = ''
+
+    def sample(self, index: int, arrival: float, angle: float, p1: float, p2: float,
+               *estimate: float) -> bool:
+        """Whether sample ``index`` may be controlled (``False``: command 0 V).
+
+        Args:
+            index: Sample index k.
+            arrival: Arrival time [s] (the sample time in lockstep and offline runs).
+            angle: Encoder angle [rad].
+            p1: Port A gauge pressure [Pa].
+            p2: Port B gauge pressure [Pa].
+            estimate: The observer's estimate of this sample (must be finite).
+        """
+        self.event = Gate.NONE
+        verdict = self.guard.sample(index, arrival, angle, p1, p2, *estimate)
+        if verdict == Verdict.INVALID:
+            self._fault(f'sample {index}: {self.guard.reason}: 0 V')
+            return False
+        if verdict == Verdict.RESTART:
+            if self.started and not self.faulted:
+                self._fault(f'sample {index}: the stream broke ({self.guard.reason}): 0 V, '
+                            're-initialising')
+            self.valid_run = 1
+        else:
+            self.valid_run += 1
+        if self.faulted:
+            if self.valid_run >= self.recovery_samples:
+                self.faulted = False
+                self.event = Gate.RECOVERED
+                self.message = (f'recovered at sample {index} after {self.valid_run} valid '
+                                'samples: control resumed (integrators zeroed)')
+                return True
+            if self.event == Gate.NONE:
+                self.event = Gate.RECOVERING
+                self.message = (f'not controlling: recovering, {self.valid_run}/'
+                                f'{self.recovery_samples} valid samples, commanding 0 V')
+            return False
+        self.started = True
+        return True
+
+    def stale(self, now: float) -> bool:
+        """Real time: whether the stream is stale at ``now`` [s]; a fault once control started."""
+        if not self.guard.is_stale(now):
+            return False
+        if self.started and not self.faulted:
+            self._fault(f'no sensor sample for {self.guard.stale_periods} periods (last: '
+                        f'sample {self.guard.last_index}): 0 V')
+        return True
+
+    def _fault(self, message: str) -> None:
+        if not self.faulted:
+            self.faults += 1
+        self.faulted = True
+        self.valid_run = 0
+        self.event = Gate.FAULT
+        self.message = message
 
 
 def soft_limit(u: float, angle: float, low: float, high: float) -> tuple[float, bool]:

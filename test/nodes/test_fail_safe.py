@@ -1,0 +1,106 @@
+"""The fail-safe stop, timed at the rig: from the cause to the 0 V command the rig receives.
+
+A HIL run against the stand-in rig (a separate process that logs every command with its
+arrival on the system-wide monotonic clock). The causes: SIGINT and SIGTERM to the controller
+(what Ctrl-C or a supervisor sends), and the observer killed outright (a lost peer: the
+controller's stale rule). The bounds are safety bounds, far above the expected figures (about
+a sample period for a signal, ``safety.stale_periods`` = 50 ms for a lost observer; before this
+work 224-695 ms and 497 ms) and far below what a real valve holding its last command may be
+allowed; the measured figures are in the closing note of issue 9.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from .conftest import Processes, launch, processes_mentioning, wait_for
+from .test_hil import start_rig
+
+#: Signal → first 0 V at the rig [s] (expected: about one sample period plus DDS latency).
+SIGNAL_BOUND = 0.1
+#: Observer killed → first 0 V at the rig [s] (expected: 25 periods = 50 ms, plus scheduling).
+LOST_PEER_BOUND = 0.25
+
+
+def node_pid(logs: Path, name: str) -> int:
+    pids = [p for p in processes_mentioning(str(logs))
+            if f'lib/barrel_ros/{name}' in Path(f'/proc/{p}/cmdline').read_bytes()
+            .replace(b'\0', b' ').decode(errors='replace')]
+    assert len(pids) == 1, (name, pids)
+    return pids[0]
+
+
+def first_zero_after(rig: dict[str, object], t_ns: int) -> float:
+    """Seconds from ``t_ns`` to the first 0 V command the rig received at or after it."""
+    commands = rig['commands']
+    times = rig['command_times_ns']
+    assert isinstance(commands, list)
+    assert isinstance(times, list)
+    for (_, u), t in zip(commands, times, strict=True):
+        if t >= t_ns and u == 0.0:
+            return (t - t_ns) / 1e9
+    pytest.fail('the rig never received 0 V after the cause')
+
+
+def controlled_run(procs: Processes, ros_env: dict[str, str], tmp_path: Path
+                   ) -> tuple[Path, Path, subprocess.Popen[str], subprocess.Popen[str]]:
+    bag = tmp_path / 'bag'
+    proc = launch(procs, '--hil', '--domain', ros_env['ROS_DOMAIN_ID'], '--discovery',
+                  'LOCALHOST', '--hil-timeout', '60', '--duration', '30', '--bag', str(bag),
+                  '--no-summary')
+    wait_for(lambda: 'waiting up to' in procs.output('launch') or proc.poll() is not None, 60,
+             'the launch script to wait for the rig')
+    rig_out = tmp_path / 'rig.json'
+    rig = start_rig(procs, rig_out)
+    # control runs once the rig was seen and the trajectory started (checked below)
+    wait_for(lambda: 'the rig is publishing' in procs.output('launch') or proc.poll() is not None,
+             90, 'the launch script to see the rig')
+    time.sleep(3.0)
+    assert proc.poll() is None, procs.output('launch')
+    return bag, rig_out, proc, rig
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_to_the_controller_puts_the_valve_at_zero_within_a_sample_or_so(
+        procs: Processes, ros_env: dict[str, str], tmp_path: Path, sig: signal.Signals) -> None:
+    bag, rig_out, proc, rig = controlled_run(procs, ros_env, tmp_path)
+    logs = Path(f'{bag}.logs')
+    t_cause = time.monotonic_ns()
+    os.kill(node_pid(logs, 'controller'), sig)
+    proc.wait(timeout=90)
+    Processes.stop(rig)
+    data = json.loads(rig_out.read_text())
+    commands = data['commands']
+    before = [u for (_, u), t in zip(commands, data['command_times_ns'], strict=True)
+              if t < t_cause]
+    assert any(u != 0.0 for u in before[-50:]), 'the controller was not controlling'
+    delay = first_zero_after(data, t_cause)
+    assert delay < SIGNAL_BOUND, f'0 V only {delay * 1e3:.1f} ms after {sig.name}'
+    after = [u for (_, u), t in zip(commands, data['command_times_ns'], strict=True)
+             if t >= t_cause + delay * 1e9]
+    assert all(u == 0.0 for u in after), 'a command other than 0 V followed the fail-safe'
+    log = (logs / 'controller.log').read_text()
+    assert 'fail-safe: valve commanded to 0 V' in log, log
+    assert (bag / 'metadata.yaml').is_file()
+
+
+def test_a_killed_observer_puts_the_valve_at_zero_by_the_stale_rule(
+        procs: Processes, ros_env: dict[str, str], tmp_path: Path) -> None:
+    bag, rig_out, proc, rig = controlled_run(procs, ros_env, tmp_path)
+    logs = Path(f'{bag}.logs')
+    t_cause = time.monotonic_ns()
+    os.kill(node_pid(logs, 'observer'), signal.SIGKILL)
+    rc = proc.wait(timeout=90)
+    Processes.stop(rig)
+    assert rc == 1, procs.output('launch')
+    assert "node 'observer' exited" in procs.output('launch')
+    delay = first_zero_after(json.loads(rig_out.read_text()), t_cause)
+    assert delay < LOST_PEER_BOUND, f'0 V only {delay * 1e3:.1f} ms after the observer died'
+    assert (bag / 'metadata.yaml').is_file()
