@@ -21,8 +21,11 @@
     preset: tuned
     # Run length [s] (0 = the trajectory's own duration)
     duration: 0.0
-    # Nodes of this run: the plant starts once the links among them are matched
+    # Nodes of this run: the plant starts once the links among them are matched; a second
+    # node of one of these names on the domain stops the run (runs never mix)
     suite_nodes: [plant, trajectory, observer, controller, recorder]
+    # This run's identity (barrel_launch sets it): a run config with another stops the run
+    run_id: ''
     # Stream supervision (observer and controller) and soft angle limits (controller)
     safety:
       # No sample for this many periods: the stream is stale [2, 10000] samples
@@ -33,6 +36,12 @@
       soft_min_angle: 0.017453292519943295
       # Soft upper angle limit (inside the 75° end stop) [0.02, 1.309] rad
       soft_max_angle: 1.2915436464758039
+      # Encoder angles beyond 0…linkage.angle_max by more than this are impossible [0, 0.5] rad
+      angle_margin: 0.03490658503988659
+      # Top speed of the rig: a larger angle step per period is impossible [0.01, 100] rad/s
+      max_rate: 2.0
+      # Pressure readings above full scale by more than this fraction are impossible [0, 1]
+      pressure_margin: 0.05
 
 plant:
   ros__parameters:
