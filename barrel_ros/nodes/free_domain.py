@@ -87,8 +87,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog='free_domain', description=__doc__.split('\n')[0])
     parser.add_argument('--candidates', type=_range, default=(10, 100),
                         help='domain ids to draw from, LOW-HIGH (default 10-100)')
-    parser.add_argument('--listen', type=_seconds, default=0.6,
-                        help='seconds to watch each domain for nodes (default 0.6)')
+    parser.add_argument('--listen', type=_seconds, default=1.0,
+                        help='seconds to watch each domain for nodes (default 1)')
     parser.add_argument('--tries', type=_tries, default=8,
                         help='domains to try before giving up (default 8)')
     parser.add_argument('--exclude', type=int, nargs='*', default=[],

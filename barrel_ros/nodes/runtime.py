@@ -24,6 +24,7 @@ its bag), and only then is the node destroyed and rclpy shut down. No spin threa
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import gc
 import math
 import os
@@ -33,9 +34,11 @@ import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator, Sequence
+from pathlib import Path
 from typing import Any
 
 import rclpy
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import (
@@ -93,6 +96,72 @@ class RunError(Exception):
 
 
 # ---------------------------------------------------------------------------- parameters
+def _override_text(node: Node, name: str) -> str:
+    """What a parameter file or ``-p`` gave for ``name``: its type and value, for messages."""
+    override = node._parameter_overrides.get(name)
+    if override is None:
+        return 'no value'
+    kind = override.type_.name.lower().replace('_', ' ')
+    return f'{kind} {override.value!r}'
+
+
+def _suite_keys() -> frozenset[str]:
+    """Every parameter key of the suite: the installed ``config/suite.yaml``, flattened."""
+    from ament_index_python.packages import (  # noqa: PLC0415
+        PackageNotFoundError,
+        get_package_share_directory,
+    )
+
+    try:
+        path = Path(get_package_share_directory('barrel_ros')) / 'config' / 'suite.yaml'
+        data = yaml.safe_load(path.read_text(encoding='utf-8'))
+    except (PackageNotFoundError, OSError, yaml.YAMLError):
+        return frozenset()
+
+    def flat(mapping: dict[str, Any], prefix: str = '') -> Iterator[str]:
+        for key, value in mapping.items():
+            if isinstance(value, dict):
+                yield from flat(value, f'{prefix}{key}.')
+            else:
+                yield f'{prefix}{key}'
+
+    keys: set[str] = set()
+    for section in data.values():
+        if isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict):
+            keys.update(flat(section['ros__parameters']))
+    return frozenset(keys)
+
+
+#: Keys rclpy or barrel_launch set for every node, beyond config/suite.yaml.
+_RUNTIME_KEYS = frozenset({'use_sim_time', 'bag', 'start_type_description_service'})
+
+
+def check_overrides(node: Node) -> None:
+    """Refuse a parameter given to this node that no node of the suite knows (a typo).
+
+    A key this node did not declare may belong to another node (``/**`` keys reach every
+    node); one that no node of the suite declares (config/suite.yaml lists them all) is an
+    error naming it and the closest known key.
+
+    Raises:
+        StartupError: Naming the unknown key.
+    """
+    declared = set(node._parameters)
+    unknown = sorted(k for k in node._parameter_overrides
+                     if k not in declared)
+    if not unknown:
+        return
+    known = _suite_keys() | _RUNTIME_KEYS | declared
+    for key in unknown:
+        if key not in known:
+            close = difflib.get_close_matches(key, sorted(known), n=1)
+            hint = f' (did you mean {close[0]!r}?)' if close else ''
+            msg = (f'{node.get_name()}: unknown parameter {key!r}{hint}: no node of barrel_ros '
+                   'declares it; fix the key in the params file or on the command line '
+                   '(config/suite.yaml lists every parameter)')
+            raise StartupError(msg)
+
+
 def _range_text(low: float, high: float, unit: str) -> str:
     return f'[{low:g}, {high:g}] {unit}'
 
@@ -138,8 +207,11 @@ def declare_number(node: Node, name: str, default: float | int, unit: str,
                f'on the command line ({err})')
         raise StartupError(msg) from err
     except InvalidParameterTypeException as err:
-        kind = 'an integer' if integer else 'a floating-point number (write 6.0, not 6)'
-        msg = f'{node.get_name()}: parameter {name!r} must be {kind} in {unit} ({err})'
+        given = _override_text(node, name)
+        kind = 'an integer' if integer else (
+            'a floating-point number (write 6.0, not 6)' if given.startswith('integer')
+            else 'a floating-point number')
+        msg = f'{node.get_name()}: parameter {name!r} must be {kind} in {unit}, got {given}'
         raise StartupError(msg) from err
     got = param.value
     if not integer and not math.isfinite(got):
@@ -653,11 +725,17 @@ def run(factory: Callable[[], SuiteNode], *, usage: str, argv: Sequence[str] | N
     try:
         try:
             node = factory()
+            check_overrides(node)
         except StartupError as err:
             print(f'error: {err}', file=sys.stderr)
             return err.exit_code
         except BarrelError as err:
             print(f'error: configuration: {err}', file=sys.stderr)
+            return EXIT_CONFIG
+        except (InvalidParameterTypeException, InvalidParameterValueException) as err:
+            # a parameter rclpy itself declares (use_sim_time) given a wrong value
+            print(f'error: parameter: {err}; fix it in the params file or on the command '
+                  'line', file=sys.stderr)
             return EXIT_CONFIG
         stop.node = node
         executor = make_executor(os.environ.get('BARREL_ROS_EXECUTOR', executor_kind))
