@@ -23,14 +23,21 @@ Example:
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
-from collections.abc import Mapping
+import re
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
 import yaml
 
-from barrel_ros.core.errors import ConfigFileError, ParameterError
+from barrel_ros.core.errors import (
+    ConfigFileError,
+    MissingKeyError,
+    ParameterError,
+    UnknownKeyError,
+)
 
 T = TypeVar('T')
 
@@ -158,12 +165,9 @@ def to_si(key: str, value: float, unit: str, si_unit: str) -> float:
 
 def _number(key: str, raw: object, info: ParamInfo) -> float:
     if isinstance(raw, str):
-        # PyYAML (YAML 1.1) reads exponents without a dot, such as 2e-5, as strings.
-        try:
-            raw = float(raw)
-        except ValueError:
-            msg = f'expected a number in {info.unit}, got the string {raw!r}'
-            raise ParameterError(key, msg) from None
+        msg = (f'expected a number in {info.unit}, got the string {raw!r}; write a number '
+               '(without quotes)')
+        raise ParameterError(key, msg)
     if isinstance(raw, bool) or not isinstance(raw, int | float):
         msg = f'expected a number in {info.unit}, got {type(raw).__name__} {raw!r}'
         raise ParameterError(key, msg)
@@ -173,6 +177,29 @@ def _number(key: str, raw: object, info: ParamInfo) -> float:
     return value
 
 
+_ENTRY_KEYS = ('value', 'unit', 'source', 'description')
+
+
+def _entry(key: str, raw: Mapping[Any, Any], si_unit: str) -> tuple[object, str]:
+    """Check a ``{value, unit, source, description}`` entry; return its value and unit."""
+    unknown = [str(k) for k in raw if k not in _ENTRY_KEYS]
+    if unknown:
+        close = [_closest(name, _ENTRY_KEYS) for name in unknown]
+        hints = ', '.join(f'{name!r}' + (f' (did you mean {c!r}?)' if c else '')
+                          for name, c in zip(unknown, close, strict=True))
+        msg = f'unknown entries {hints}; allowed: value, unit, source, description'
+        raise ParameterError(key, msg)
+    if 'value' not in raw:
+        raise ParameterError(key, 'mapping has no "value"')
+    unit = raw.get('unit', si_unit)
+    if not isinstance(unit, str):
+        raise ParameterError(key, f'unit must be a string, got {unit!r}')
+    for text in ('source', 'description'):
+        if text in raw and not isinstance(raw[text], str):
+            raise ParameterError(key, f'{text} must be a string, got {raw[text]!r}')
+    return raw['value'], unit
+
+
 def parse_scalar(key: str, raw: object, info: ParamInfo) -> float:
     """Validate one YAML entry (bare number or ``{value, unit, source}``) and return it in SI.
 
@@ -180,16 +207,8 @@ def parse_scalar(key: str, raw: object, info: ParamInfo) -> float:
         ParameterError: On a wrong type, unknown unit, non-finite value or out-of-range value.
     """
     if isinstance(raw, Mapping):
-        unknown = set(raw) - {'value', 'unit', 'source', 'description'}
-        if unknown:
-            msg = f'unknown entries {sorted(unknown)}; allowed: value, unit, source, description'
-            raise ParameterError(key, msg)
-        if 'value' not in raw:
-            raise ParameterError(key, 'mapping has no "value"')
-        unit = raw.get('unit', info.unit)
-        if not isinstance(unit, str):
-            raise ParameterError(key, f'unit must be a string, got {unit!r}')
-        value = to_si(key, _number(key, raw['value'], info), unit, info.unit)
+        given, unit = _entry(key, raw, info.unit)
+        value = to_si(key, _number(key, given, info), unit, info.unit)
     else:
         value = _number(key, raw, info)
     if info.integer and value != int(value):
@@ -216,17 +235,15 @@ def build_section(cls: type[T], raw: object, prefix: str) -> T:
         An instance of ``cls``.
 
     Raises:
-        ParameterError: On unknown keys or any invalid value, naming the dotted key.
+        UnknownKeyError: On a key ``cls`` does not have, naming it and the closest known key.
+        ParameterError: On any invalid value, naming the dotted key.
     """
     if raw is None:
         raw = {}
     if not isinstance(raw, Mapping):
         raise ParameterError(prefix, f'expected a mapping, got {type(raw).__name__}')
     fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(set(raw) - set(fields))
-    if unknown:
-        msg = f'unknown keys {unknown}; known keys: {sorted(fields)}'
-        raise ParameterError(prefix, msg)
+    refuse_unknown_keys(raw, list(fields), prefix)
     kwargs: dict[str, Any] = {}
     for name, field in fields.items():
         key = f'{prefix}.{name}' if prefix else name
@@ -279,14 +296,108 @@ def _parse_vector(key: str, raw: object, info: ParamInfo) -> tuple[float, ...]:
     unit = info.unit
     values = raw
     if isinstance(raw, Mapping):
-        unit = raw.get('unit', info.unit)
-        values = raw.get('value')
+        values, unit = _entry(key, raw, info.unit)
     if not isinstance(values, list | tuple) or not values:
         raise ParameterError(key, f'expected a non-empty list of numbers in {info.unit}')
     out = []
     for i, item in enumerate(values):
         out.append(parse_scalar(f'{key}[{i}]', {'value': item, 'unit': unit}, info))
     return tuple(out)
+
+
+def _closest(name: str, known: Sequence[str]) -> str | None:
+    """The known key closest to ``name`` (``None`` if none is close: difflib ratio < 0.6)."""
+    close = difflib.get_close_matches(name.lower(), list(known), n=1, cutoff=0.6)
+    return close[0] if close else None
+
+
+def refuse_unknown_keys(raw: Mapping[Any, Any], known: Sequence[str], prefix: str) -> None:
+    """Refuse keys of ``raw`` outside ``known``, naming the closest known key of each.
+
+    Args:
+        raw: A mapping read from a parameter file.
+        known: The keys allowed there.
+        prefix: Dotted key of the mapping in messages (``''`` for the top level).
+
+    Raises:
+        UnknownKeyError: If any key of ``raw`` is not in ``known``.
+    """
+    unknown = [str(k) for k in raw if k not in known]
+    if unknown:
+        raise UnknownKeyError(prefix, unknown, [_closest(name, known) for name in unknown],
+                              list(known))
+
+
+def _sections(cls: type) -> dict[str, type]:
+    """The nested spec'd sections of ``cls``: field name -> dataclass."""
+    return {f.name: _field_class(f) for f in dataclasses.fields(cls)
+            if _META not in f.metadata and _is_dataclass_default(f)}
+
+
+def check_keys(cls: type, raw: object, prefix: str = '', *, complete: bool,
+               fix: str = '') -> None:
+    """Check the keys of a YAML mapping against ``cls`` before building it.
+
+    Unknown keys are refused anywhere in the tree first (a typo would otherwise also show up as
+    a missing key); then, if ``complete``, every spec'd key of every section must be present.
+    Values are not looked at (:func:`build_section` does that); a section that is not a mapping
+    is left for :func:`build_section` to refuse.
+
+    Args:
+        cls: The spec'd dataclass the mapping describes.
+        raw: The mapping (``None`` counts as empty).
+        prefix: Dotted key of ``cls`` in messages (``''`` for the root).
+        complete: Require every key.
+        fix: What the user should do about missing keys (ends the message).
+
+    Raises:
+        UnknownKeyError: Naming the unknown key and the closest known key.
+        MissingKeyError: Naming every missing key (whole sections by name).
+    """
+    _check_unknown(cls, raw, prefix)
+    if complete:
+        missing, shown = _missing(cls, raw, prefix)
+        if missing:
+            raise MissingKeyError(missing, _shown(shown), fix)
+
+
+def _check_unknown(cls: type, raw: object, prefix: str) -> None:
+    if not isinstance(raw, Mapping):
+        return
+    refuse_unknown_keys(raw, [f.name for f in dataclasses.fields(cls)],
+                    prefix)
+    for name, sub in _sections(cls).items():
+        _check_unknown(sub, raw.get(name), f'{prefix}.{name}' if prefix else name)
+
+
+def _missing(cls: type, raw: object, prefix: str) -> tuple[list[str], list[str]]:
+    """Missing dotted keys, and the same compressed to whole sections where a section is absent."""
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, Mapping):
+        return [], []
+    missing: list[str] = []
+    shown: list[str] = []
+    for name, _, _ in iter_params(cls):
+        if name not in raw:
+            key = f'{prefix}.{name}' if prefix else name
+            missing.append(key)
+            shown.append(key)
+    for name, sub in _sections(cls).items():
+        key = f'{prefix}.{name}' if prefix else name
+        sub_missing, sub_shown = _missing(sub, raw.get(name), key)
+        missing.extend(sub_missing)
+        if raw.get(name) is None and sub_missing:
+            shown.append(f'{key} (the whole section, {len(sub_missing)} keys)')
+        else:
+            shown.extend(sub_shown)
+    return missing, shown
+
+
+def _shown(items: list[str], limit: int = 12) -> str:
+    if len(items) <= limit:
+        return ', '.join(items)
+    return ', '.join(items[:limit]) + f' and {len(items) - limit} more'
 
 
 def _is_dataclass_default(field: dataclasses.Field[Any]) -> bool:
@@ -304,11 +415,60 @@ def _field_class(field: dataclasses.Field[Any]) -> type:
     raise TypeError(msg)
 
 
+class _DuplicateKey(yaml.YAMLError):
+    """A mapping gives the same key twice (PyYAML would silently keep the last)."""
+
+    def __init__(self, key: str, line: int, first: int) -> None:
+        super().__init__(key, line, first)
+        self.key, self.line, self.first = key, line, first
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader, with two YAML 1.1 surprises removed for parameter files.
+
+    Numbers in exponent form without a dot or without an exponent sign (``2e-5``, ``1.5e3``)
+    are numbers, as in YAML 1.2 (PyYAML reads them as strings), and a key given twice in one
+    mapping is an error instead of the last one silently winning.
+    """
+
+    def construct_mapping(self, node: yaml.MappingNode,
+                          deep: bool = False) -> dict[Any, Any]:
+        self.flatten_mapping(node)
+        seen: dict[tuple[str, str], int] = {}
+        for key_node, _ in node.value:
+            if isinstance(key_node, yaml.ScalarNode):
+                ident = (key_node.tag, key_node.value)
+                line = key_node.start_mark.line + 1
+                if ident in seen:
+                    raise _DuplicateKey(key_node.value, line, seen[ident])
+                seen[ident] = line
+        return super().construct_mapping(node, deep=deep)
+
+
+_Loader.add_implicit_resolver(
+    'tag:yaml.org,2002:float',
+    re.compile(r'^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$'),
+    list('-+.0123456789'))
+
+
+def parse_yaml(text: str) -> Any:
+    """Parse YAML text as parameter files are read (YAML 1.2 numbers, no duplicate keys).
+
+    Raises:
+        yaml.YAMLError: On malformed YAML or a duplicated key.
+    """
+    return yaml.load(text, Loader=_Loader)  # a SafeLoader subclass: no arbitrary objects
+
+
 def load_yaml(path: str | Path) -> dict[str, Any]:
     """Read a YAML file that must hold a mapping.
 
+    Numbers such as ``2e-5`` are read as numbers (YAML 1.2), and a key given twice in one mapping
+    is refused rather than silently overridden.
+
     Raises:
-        ConfigFileError: If the file is missing, unreadable, malformed or not a mapping.
+        ConfigFileError: If the file is missing, unreadable, not UTF-8, malformed, has a key
+            twice in one mapping, or is not a mapping.
     """
     path = Path(path)
     try:
@@ -316,8 +476,15 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     except OSError as err:
         msg = f'{path}: cannot read the configuration file ({err.strerror}); check the path'
         raise ConfigFileError(msg) from err
+    except UnicodeDecodeError as err:
+        msg = f'{path}: not a UTF-8 text file ({err.reason} at byte {err.start})'
+        raise ConfigFileError(msg) from err
     try:
-        data = yaml.safe_load(text)
+        data = parse_yaml(text)
+    except _DuplicateKey as err:
+        msg = (f'{path}: line {err.line}: key {err.key!r} appears twice in one mapping (first '
+               f'at line {err.first}); keep one')
+        raise ConfigFileError(msg) from err
     except yaml.YAMLError as err:
         msg = f'{path}: malformed YAML: {err}'
         raise ConfigFileError(msg) from err

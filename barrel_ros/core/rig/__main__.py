@@ -14,6 +14,8 @@ YAML_HEADER = """\
 # barrel_ros/core/config.py UNIT_CONVERSIONS (e.g. {value: 30, unit: "L/min"}); they are
 # converted to SI and validated (type, finite, range, consistency) on load.
 # source: paper = Zou 2020 section IV; estimate / designed = plant_model.md section 3 reasoning.
+# A rig file must give every key (a missing one is an error, not a silent default); a file that
+# overrides only some keys says so with a top-level `base: defaults` line next to `rig:`.
 # Regenerate from the defaults with: python -m barrel_ros.core.rig --yaml > config/rig.yaml
 """
 

@@ -12,9 +12,18 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
-from barrel_ros.core.config import build_section, load_yaml, spec, vector_spec
+from barrel_ros.core.config import (
+    build_section,
+    check_keys,
+    load_yaml,
+    refuse_unknown_keys,
+    spec,
+    vector_spec,
+)
 from barrel_ros.core.errors import ParameterError
 
 DEG = math.pi / 180.0
@@ -278,27 +287,90 @@ class RigParameters:
             raise ParameterError(key, msg)
 
 
+#: The top-level key that makes a rig file a partial override, and its one allowed value.
+BASE_KEY = 'base'
+BASE_DEFAULTS = 'defaults'
+
+_COMPLETE_FIX = (
+    'A rig file must give every parameter: add the missing keys (python -m barrel_ros.core.rig '
+    '--yaml prints a complete file), or make the file a partial override with a top-level '
+    f'"{BASE_KEY}: {BASE_DEFAULTS}" next to "rig:" (the keys it leaves out then keep the '
+    'built-in defaults)')
+
+
 def rig_parameters_from_mapping(data: object) -> RigParameters:
     """Validate a mapping (as parsed from YAML) into :class:`RigParameters`.
 
+    The mapping holds the sections under a top-level ``rig:`` (as ``config/rig.yaml`` does) or
+    at the top level. It must give every parameter, unless it says ``base: defaults`` at the top
+    level: it is then a partial override and the keys it leaves out keep the built-in defaults.
+    Unknown keys are refused everywhere, naming the closest known key.
+
     Raises:
+        UnknownKeyError: On a key that is not a rig parameter (usually a typo).
+        MissingKeyError: If a complete file leaves keys out; names every one and the fix.
         ParameterError: Naming the dotted key of the first invalid entry.
     """
-    if isinstance(data, dict) and 'rig' in data and len(data) == 1:
-        data = data['rig']
-    return build_section(RigParameters, data, '')
+    if not isinstance(data, Mapping):
+        msg = f'expected a mapping with a top-level "rig:", got {type(data).__name__}'
+        raise ParameterError('rig', msg)
+    top = dict(data)
+    given = BASE_KEY in top
+    partial = _partial(top.pop(BASE_KEY, None), given)
+    sections = [f.name for f in dataclasses.fields(RigParameters)]
+    if 'rig' in top:
+        _refuse_unknown_top(top, ['rig', BASE_KEY], sections)
+        body = top['rig']
+    else:
+        _refuse_unknown_top(top, [*sections, BASE_KEY], [])
+        body = top
+    if body is not None and not isinstance(body, Mapping):
+        raise ParameterError('rig', f'expected a mapping of sections, got {type(body).__name__}')
+    if isinstance(body, Mapping) and BASE_KEY in body:
+        msg = (f'"{BASE_KEY}: {BASE_DEFAULTS}" belongs at the top level of the file, next to '
+               '"rig:", not inside it')
+        raise ParameterError(f'rig.{BASE_KEY}', msg)
+    check_keys(RigParameters, body, '', complete=not partial, fix=_COMPLETE_FIX)
+    return build_section(RigParameters, body, '')
+
+
+def _partial(base: object, given: bool) -> bool:
+    """Whether the file declared itself a partial override (``base: defaults``)."""
+    if not given:
+        return False
+    if base != BASE_DEFAULTS:
+        msg = (f'must be {BASE_DEFAULTS!r} (keys the file leaves out keep the built-in '
+               f'defaults), got {base!r}; or remove it to give a complete rig file')
+        raise ParameterError(BASE_KEY, msg)
+    return True
+
+
+def _refuse_unknown_top(top: Mapping[Any, Any], known: list[str], sections: list[str]) -> None:
+    """Refuse unknown top-level keys; a section given next to ``rig:`` is named as misplaced."""
+    misplaced = [str(k) for k in top if k in sections]
+    if misplaced:
+        msg = ('must be inside "rig:" (a file puts either every section under "rig:" or none '
+               'of them)')
+        raise ParameterError(', '.join(misplaced), msg)
+    refuse_unknown_keys(top, known, '')
 
 
 def load_rig_parameters(path: str | Path | None = None) -> RigParameters:
     """Load and validate a rig parameter file (``None``: the defaults).
 
     Args:
-        path: YAML file with a top-level ``rig:`` mapping of sections.
+        path: YAML file with a top-level ``rig:`` mapping of sections; every parameter must be
+            given unless the file says ``base: defaults`` at its top level.
 
     Raises:
         ConfigFileError: If the file cannot be read or parsed.
-        ParameterError: If any entry is invalid; the message names the key and the range.
+        ParameterError: If any entry is invalid, unknown or (in a complete file) missing; the
+            message names the file, the key, and the range or the fix.
     """
     if path is None:
         return RigParameters()
-    return rig_parameters_from_mapping(load_yaml(path))
+    try:
+        return rig_parameters_from_mapping(load_yaml(path))
+    except ParameterError as err:
+        err.in_file(path)
+        raise

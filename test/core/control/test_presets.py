@@ -120,7 +120,7 @@ def test_changing_the_rule_inputs_changes_the_gains():
     ('paper', 'smc', 'phi10', 0.0, 'smc.phi10'),
     ('paper', 'smc', 'ksw', math.inf, 'smc.ksw'),
     ('paper', 'smc', 'u_max', {'value': 10, 'unit': 'mV'}, 'smc.u_max'),
-    ('paper', 'smc', 'bogus', 1.0, 'smc'),
+    ('paper', 'smc', 'bogus', 1.0, 'smc.bogus'),  # unknown keys are named themselves
     ('paper', 'pivf', 'kp', {'value': 0.02, 'unit': 'V/m'}, 'pivf.kp'),
     ('paper', 'pivf', 'ki', -0.005, 'pivf.ki'),
     ('paper', 'observer', 'omega0', math.nan, 'observer.omega0'),
@@ -132,7 +132,7 @@ def test_changing_the_rule_inputs_changes_the_gains():
     ('tuned', 'smc', 'surface_bandwidth', 0.0, 'smc.surface_bandwidth'),
     ('tuned', 'smc', 'ks', 1000.0, 'smc.ks'),  # loop gain (ks + ksw/ε)·T = 2.1 > 0.5
     ('tuned', 'smc', 'design_angle', {'value': 80, 'unit': 'deg'}, 'smc.design_angle'),
-    ('tuned', 'smc', 'k0', 1.0, 'smc'),  # a gain, not a rule input: unknown key
+    ('tuned', 'smc', 'k0', 1.0, 'smc.k0'),  # a gain, not a rule input: unknown key
     ('tuned', 'observer', 'jerk_factor', 0.5, 'observer.jerk_factor'),
     ('tuned', 'observer', 'noise_ratio', 0.0, 'observer.noise_ratio'),
     ('tuned', 'pivf', 'kv', 'fast', 'pivf.kv'),
