@@ -20,16 +20,24 @@ decoder against rclpy's deserializer, in both byte orders.
 
 Any other encapsulation (XCDR2 from another DDS vendor) raises :class:`UnsupportedEncodingError`, on
 which the node falls back to rclpy's full deserializer (``conversions``); malformed or
-truncated bytes raise :class:`WireError`, which the nodes treat as an invalid sample.
+truncated bytes raise :class:`WireError`, which the nodes treat as an invalid sample. So does a
+header stamp the contract cannot have (negative seconds, or nanoseconds of 10**9 or more): what
+a decoder returns always lies in [0, 2**31 s), so a node can relay it (the observer and the
+controller re-stamp their outputs with the sample's stamp) and the recorder can write it. The
+decoders do work and allocate memory in proportion to the bytes given, whatever lengths those
+bytes claim. The encoders refuse what CDR or the contract cannot carry (a stamp outside
+[0, 2**31 s), text that is not valid Unicode, values that are not numbers) with
+:class:`WireError` naming the field, never ``struct.error`` or ``OverflowError``.
 
 No rclpy and no message classes here: plain bytes and floats.
 """
 
 from __future__ import annotations
 
+import operator
 import struct
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import NamedTuple, SupportsFloat
 
 #: Nanoseconds per second.
 NS = 1_000_000_000
@@ -48,6 +56,10 @@ _F64X2_LE = _LE['f64x2']
 _ZEROS = bytes(8)
 _TWO_EMPTY = bytes(8)  # velocity[] and effort[]: two zero counts
 _MAX_ELEMENTS = 1 << 20  # a sequence longer than this is corrupt data, not a message
+#: First stamp [ns] past the range of ``builtin_interfaces/Time`` (int32 seconds) from 0 on.
+STAMP_END = (1 << 31) * NS
+#: What :func:`_encode_error` turns into :class:`WireError` (a field of the wrong type or size).
+_ENCODE_ERRORS = (TypeError, ValueError, OverflowError, AttributeError, struct.error)
 
 
 class WireError(ValueError):
@@ -93,7 +105,15 @@ def _string(text: str) -> bytes:
 
 
 def _header_bytes(stamp_ns: int, frame_id: str) -> bytes:
-    """Stamp and frame_id (unpadded), starting at the alignment origin."""
+    """Stamp and frame_id (unpadded), starting at the alignment origin.
+
+    Raises:
+        WireError: If the stamp is outside [0, 2**31 s).
+        TypeError, ValueError, AttributeError, struct.error: On a field of the wrong type (the
+            encoders turn these into :class:`WireError` with :func:`_encode_error`).
+    """
+    if not 0 <= stamp_ns < STAMP_END:
+        raise WireError(_stamp_problem(stamp_ns))
     sec, nanosec = divmod(stamp_ns, NS)
     raw = frame_id.encode('utf-8')
     return _HEAD_LE.pack(sec, nanosec, len(raw) + 1) + raw + b'\x00'
@@ -101,6 +121,59 @@ def _header_bytes(stamp_ns: int, frame_id: str) -> bytes:
 
 def _pad(offset: int, align: int) -> bytes:
     return _ZEROS[:(-offset) % align]
+
+
+def _whole(value: object) -> bool:
+    """Whether ``value`` is an integer (Python or numpy)."""
+    try:
+        operator.index(value)  # type: ignore[arg-type]
+    except TypeError:
+        return False
+    return True
+
+
+def _short(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else f'{text[:30]}… ({len(text)} characters)'
+
+
+def _stamp_problem(stamp_ns: object) -> str:
+    if not _whole(stamp_ns):
+        return (f'header.stamp must be a whole number of ns, got {type(stamp_ns).__name__} '
+                f'{_short(stamp_ns)}')
+    return (f'header.stamp {stamp_ns} ns is outside [0, 2**31 s): builtin_interfaces/Time '
+            'holds int32 seconds and the contract stamps samples from 0 on')
+
+
+def _encode_error(err: Exception, fields: Sequence[tuple[str, object]],
+                  header: tuple[object, object] | None = None) -> WireError:
+    """The :class:`WireError` naming the field that made an encoder fail (off the hot path).
+
+    Args:
+        err: What the packing raised.
+        fields: ``(name, value)`` of the message's numeric fields.
+        header: ``(stamp_ns, frame_id)`` of a message with a header.
+    """
+    if header is not None:
+        stamp_ns, frame_id = header
+        if not _whole(stamp_ns):
+            return WireError(_stamp_problem(stamp_ns))
+        if not isinstance(frame_id, str):
+            return WireError(f'header.frame_id must be text, got {type(frame_id).__name__}')
+        try:
+            frame_id.encode('utf-8')
+        except UnicodeEncodeError as bad:
+            return WireError(f'header.frame_id is not valid Unicode text: {bad.reason} at '
+                             f'{bad.start}')
+    for name, value in fields:
+        if isinstance(value, str) or not isinstance(value, SupportsFloat):
+            return WireError(f'{name} must be a number, got {type(value).__name__} '
+                             f'{_short(value)}')
+        try:
+            struct.pack('<d', value)
+        except (OverflowError, struct.error, TypeError) as bad:
+            return WireError(f'{name}: {_short(value)} is not a double ({bad})')
+    return WireError(f'cannot encode the message: {err}')
 
 
 class NamedVectorEncoder:
@@ -124,38 +197,64 @@ class NamedVectorEncoder:
         """CDR bytes of the message.
 
         Args:
-            stamp_ns: Header stamp [ns] (≥ 0).
+            stamp_ns: Header stamp [ns], in [0, 2**31 s).
             frame_id: Header frame_id (the sample index as text).
             values: One value per name, in the names' order (SI units of the topic).
 
         Raises:
-            WireError: If ``values`` does not have one entry per name.
+            WireError: If ``values`` does not have one number per name, the stamp is outside
+                [0, 2**31 s) or not a whole number, or ``frame_id`` is not valid Unicode text.
         """
         if len(values) != self._count:
             msg = f'named vector {self.names}: got {len(values)} values'
             raise WireError(msg)
-        head = _header_bytes(stamp_ns, frame_id)
-        off = len(head)
-        pad1 = _pad(off, 4)
-        off += len(pad1) + len(self._names)
-        pad2 = _pad(off, 4)
-        off += len(pad2) + 4
-        pad3 = _pad(off, 8) if self._count else b''
-        return b''.join((CDR_LE, head, pad1, self._names, pad2, _U32_LE.pack(self._count), pad3,
-                         self._values.pack(*values), _TWO_EMPTY))
+        try:
+            head = _header_bytes(stamp_ns, frame_id)
+            off = len(head)
+            pad1 = _pad(off, 4)
+            off += len(pad1) + len(self._names)
+            pad2 = _pad(off, 4)
+            off += len(pad2) + 4
+            pad3 = _pad(off, 8) if self._count else b''
+            return b''.join((CDR_LE, head, pad1, self._names, pad2, _U32_LE.pack(self._count),
+                             pad3, self._values.pack(*values), _TWO_EMPTY))
+        except WireError:
+            raise
+        except _ENCODE_ERRORS as err:
+            fields = [(f'values[{i}] ({name})', v) for i, (name, v) in enumerate(
+                zip(self.names, values, strict=True))]
+            raise _encode_error(err, fields, (stamp_ns, frame_id)) from err
 
 
 def encode_fluid_pressure(stamp_ns: int, frame_id: str, fluid_pressure: float,
                           variance: float) -> bytes:
-    """CDR bytes of a ``sensor_msgs/FluidPressure`` [Pa absolute, Pa²]."""
-    head = _header_bytes(stamp_ns, frame_id)
-    return b''.join((CDR_LE, head, _pad(len(head), 8),
-                     _F64X2_LE.pack(fluid_pressure, variance)))
+    """CDR bytes of a ``sensor_msgs/FluidPressure`` [Pa absolute, Pa²].
+
+    Raises:
+        WireError: If the stamp is outside [0, 2**31 s) or not a whole number, ``frame_id`` is
+            not valid Unicode text, or a value is not a number.
+    """
+    try:
+        head = _header_bytes(stamp_ns, frame_id)
+        return b''.join((CDR_LE, head, _pad(len(head), 8),
+                         _F64X2_LE.pack(fluid_pressure, variance)))
+    except WireError:
+        raise
+    except _ENCODE_ERRORS as err:
+        fields = [('fluid_pressure', fluid_pressure), ('variance', variance)]
+        raise _encode_error(err, fields, (stamp_ns, frame_id)) from err
 
 
 def encode_float64(value: float) -> bytes:
-    """CDR bytes of a ``std_msgs/Float64``."""
-    return CDR_LE + _F64_LE.pack(value)
+    """CDR bytes of a ``std_msgs/Float64``.
+
+    Raises:
+        WireError: If ``value`` is not a number.
+    """
+    try:
+        return CDR_LE + _F64_LE.pack(value)
+    except _ENCODE_ERRORS as err:
+        raise _encode_error(err, [('data', value)]) from err
 
 
 # ---------------------------------------------------------------------------- decoding
@@ -201,6 +300,10 @@ def _read_string(data: bytes, off: int, c: dict[str, struct.Struct], what: str) 
 def _read_header(data: bytes, c: dict[str, struct.Struct]) -> tuple[int, str, int]:
     _need(data, _ORIGIN + 8, 'header.stamp')
     sec, nanosec = c['stamp'].unpack_from(data, _ORIGIN)
+    if sec < 0 or nanosec >= NS:
+        msg = (f'header.stamp sec={sec}, nanosec={nanosec} is not a time of the contract '
+               '(sec ≥ 0, nanosec < 10**9)')
+        raise WireError(msg)
     frame_id, off = _read_string(data, _ORIGIN + 8, c, 'header.frame_id')
     return sec * NS + nanosec, frame_id, off
 
@@ -301,11 +404,15 @@ def decode_float64(data: bytes) -> float:
 
 
 def stamp_ns(data: bytes) -> int | None:
-    """Header stamp [ns] of a message whose first field is a ``std_msgs/Header``.
+    """Header stamp [ns] of a message whose first field is a ``std_msgs/Header``; never raises.
 
-    ``None`` if the bytes are too short or not XCDR1 (the recorder then uses its receive time).
+    ``None`` if the bytes are too short, not XCDR1, or the stamp is not one of the contract
+    (negative seconds, nanoseconds of 10**9 or more): the recorder then uses its receive time.
+    Otherwise the stamp is in [0, 2**31 s).
     """
     if len(data) < _ORIGIN + 8 or data[0] != 0 or data[1] > 1:
         return None
     sec, nanosec = (_LE if data[1] == 1 else _BE)['stamp'].unpack_from(data, _ORIGIN)
+    if sec < 0 or nanosec >= NS:
+        return None
     return int(sec) * NS + int(nanosec)
