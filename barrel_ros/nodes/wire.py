@@ -297,13 +297,30 @@ def _read_string(data: bytes, off: int, c: dict[str, struct.Struct], what: str) 
     return text, off + length
 
 
+def header_stamp_ns(sec: int, nanosec: int) -> int:
+    """The stamp [ns] of a header's ``sec`` and ``nanosec``, as the decoders read it.
+
+    For stamps read by other means (rclpy's deserializer on a non-XCDR1 message), so that they
+    obey the same rule.
+
+    Raises:
+        WireError: If ``sec`` is negative or ``nanosec`` is 10**9 or more.
+    """
+    if sec < 0 or nanosec >= NS:
+        raise WireError(_bad_header_stamp(sec, nanosec))
+    return sec * NS + nanosec
+
+
+def _bad_header_stamp(sec: int, nanosec: int) -> str:
+    return (f'header.stamp sec={sec}, nanosec={nanosec} is not a time of the contract '
+            '(sec ≥ 0, nanosec < 10**9)')
+
+
 def _read_header(data: bytes, c: dict[str, struct.Struct]) -> tuple[int, str, int]:
     _need(data, _ORIGIN + 8, 'header.stamp')
     sec, nanosec = c['stamp'].unpack_from(data, _ORIGIN)
-    if sec < 0 or nanosec >= NS:
-        msg = (f'header.stamp sec={sec}, nanosec={nanosec} is not a time of the contract '
-               '(sec ≥ 0, nanosec < 10**9)')
-        raise WireError(msg)
+    if sec < 0 or nanosec >= NS:  # header_stamp_ns, inlined: the per-sample hot path
+        raise WireError(_bad_header_stamp(sec, nanosec))
     frame_id, off = _read_string(data, _ORIGIN + 8, c, 'header.frame_id')
     return sec * NS + nanosec, frame_id, off
 

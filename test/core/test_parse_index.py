@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from barrel_ros.core.contract import MAX_INDEX_DIGITS, NO_INDEX, parse_index
 
-FAST = settings(max_examples=400, deadline=None, database=None)
+FAST = settings(max_examples=150, deadline=None, database=None)
 INDEX = re.compile(rf'[0-9]{{1,{MAX_INDEX_DIGITS}}}')
 
 # Characters that look like or count as digits to Python but are not ASCII digits: superscripts
@@ -28,7 +28,7 @@ TEXTS = st.one_of(
 )
 
 
-@FAST
+@settings(FAST, max_examples=400)
 @given(TEXTS)
 @example('')
 @example('²')

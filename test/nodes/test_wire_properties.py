@@ -218,6 +218,23 @@ def test_valid_messages_with_bytes_flipped_give_a_value_or_wire_error(
     _check_all_decoders(bytes(flipped))
 
 
+@FAST
+@given(st.integers(-(2**31), 2**31 - 1), st.integers(0, 2**32 - 1))
+def test_header_stamp_ns_applies_the_decoders_rule_to_any_sec_and_nanosec(
+        sec: int, nanosec: int) -> None:
+    data = b'\x00\x01\x00\x00' + struct.pack('<iI', sec, nanosec) + _u32(1) + b'\x00'
+    if sec >= 0 and nanosec < NS:
+        assert wire.header_stamp_ns(sec, nanosec) == sec * NS + nanosec
+        assert wire.decode_fluid_pressure(data + bytes(20)).stamp_ns == sec * NS + nanosec
+        assert wire.stamp_ns(data) == sec * NS + nanosec
+    else:
+        with pytest.raises(wire.WireError, match=rf'sec={sec}, nanosec={nanosec} is not'):
+            wire.header_stamp_ns(sec, nanosec)
+        with pytest.raises(wire.WireError, match=rf'sec={sec}, nanosec={nanosec} is not'):
+            wire.decode_fluid_pressure(data + bytes(20))
+        assert wire.stamp_ns(data) is None
+
+
 # ---------------------------------------------------------------------------- resource bounds
 def _cost(fn: Callable[[], object]) -> tuple[int, int]:
     """Python lines executed inside wire.py and peak bytes allocated while ``fn`` runs."""
