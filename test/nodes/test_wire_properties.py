@@ -249,8 +249,10 @@ def _cost(fn: Callable[[], object]) -> tuple[int, int]:
     def global_(frame: FrameType, event: str, arg: object) -> Any:
         return local if frame.f_code.co_filename == wire.__file__ else None
 
+    tracing = tracemalloc.is_tracing()
     tracemalloc.start()
     tracemalloc.reset_peak()
+    before = tracemalloc.get_traced_memory()[0]
     old = sys.gettrace()
     sys.settrace(global_)
     try:
@@ -258,8 +260,9 @@ def _cost(fn: Callable[[], object]) -> tuple[int, int]:
             fn()
     finally:
         sys.settrace(old)
-        peak = tracemalloc.get_traced_memory()[1]
-        tracemalloc.stop()
+        peak = tracemalloc.get_traced_memory()[1] - before
+        if not tracing:
+            tracemalloc.stop()
     return lines, peak
 
 
