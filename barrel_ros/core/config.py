@@ -364,8 +364,7 @@ def check_keys(cls: type, raw: object, prefix: str = '', *, complete: bool,
 def _check_unknown(cls: type, raw: object, prefix: str) -> None:
     if not isinstance(raw, Mapping):
         return
-    refuse_unknown_keys(raw, [f.name for f in dataclasses.fields(cls)],
-                    prefix)
+    refuse_unknown_keys(raw, [f.name for f in dataclasses.fields(cls)], prefix)
     for name, sub in _sections(cls).items():
         _check_unknown(sub, raw.get(name), f'{prefix}.{name}' if prefix else name)
 
