@@ -23,7 +23,8 @@ which the node falls back to rclpy's full deserializer (``conversions``); malfor
 truncated bytes raise :class:`WireError`, which the nodes treat as an invalid sample. So does a
 header stamp the contract cannot have (negative seconds, or nanoseconds of 10**9 or more): what
 a decoder returns always lies in [0, 2**31 s), so a node can relay it (the observer and the
-controller re-stamp their outputs with the sample's stamp) and the recorder can write it. The
+controller re-stamp their outputs with the sample's stamp); :func:`stamp_ns` alone returns the
+raw stamp, for the recorder to restamp what a bag cannot hold. The
 decoders do work and allocate memory in proportion to the bytes given, whatever lengths those
 bytes claim. The encoders refuse what CDR or the contract cannot carry (a stamp outside
 [0, 2**31 s), text that is not valid Unicode, values that are not numbers) with
@@ -421,15 +422,14 @@ def decode_float64(data: bytes) -> float:
 
 
 def stamp_ns(data: bytes) -> int | None:
-    """Header stamp [ns] of a message whose first field is a ``std_msgs/Header``; never raises.
+    """The raw header stamp [ns] of a message whose first field is a ``std_msgs/Header``.
 
-    ``None`` if the bytes are too short, not XCDR1, or the stamp is not one of the contract
-    (negative seconds, nanoseconds of 10**9 or more): the recorder then uses its receive time.
-    Otherwise the stamp is in [0, 2**31 s).
+    Never raises. ``None`` if the bytes are too short or not XCDR1 (the recorder then uses its
+    receive time). The stamp is returned as written, so that the recorder can tell (and count) a
+    stamp no bag can hold: unlike the decoders, which refuse a stamp outside the contract, it may
+    be negative or lie past 2**31 s.
     """
     if len(data) < _ORIGIN + 8 or data[0] != 0 or data[1] > 1:
         return None
     sec, nanosec = (_LE if data[1] == 1 else _BE)['stamp'].unpack_from(data, _ORIGIN)
-    if sec < 0 or nanosec >= NS:
-        return None
     return int(sec) * NS + int(nanosec)

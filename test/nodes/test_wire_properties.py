@@ -6,7 +6,8 @@ returns or raises ``wire.WireError`` (``UnsupportedEncodingError`` is one): neve
 exception, never unbounded work or memory for a crafted length. Valid messages round-trip
 exactly (stamps at the edges, any Unicode frame_id, any float bit pattern, NaN included), also
 against rclpy's own serializer, and every stamp a decoder returns can be re-encoded (the observer
-and the controller relay the stamp they decoded). The encoders refuse what CDR cannot carry
+and the controller relay the stamp they decoded); ``stamp_ns`` never raises and gives the raw
+stamp. The encoders refuse what CDR cannot carry
 (stamps before 0 or from 2**31 s on, text that is not Unicode scalar values, non-numbers) with
 ``WireError`` rather than ``struct.error`` or ``OverflowError``.
 """
@@ -74,8 +75,8 @@ def _decode(decoder: Callable[[bytes], Any], data: bytes) -> Any:
 def _check_all_decoders(data: bytes) -> dict[str, Any]:
     """Run every decoder on ``data``; what they return is well formed and re-encodable."""
     out = {name: _decode(decoder, data) for name, decoder in DECODERS.items()}
-    stamp = wire.stamp_ns(data)  # never raises
-    assert stamp is None or 0 <= stamp < STAMP_END
+    stamp = wire.stamp_ns(data)  # never raises; the raw stamp, for the recorder to judge
+    assert stamp is None or isinstance(stamp, int)
     for name in ('decode_joint_state', 'decode_joint_positions', 'decode_fluid_pressure'):
         msg = out[name]
         if msg is not None:
@@ -232,7 +233,7 @@ def test_header_stamp_ns_applies_the_decoders_rule_to_any_sec_and_nanosec(
             wire.header_stamp_ns(sec, nanosec)
         with pytest.raises(wire.WireError, match=rf'sec={sec}, nanosec={nanosec} is not'):
             wire.decode_fluid_pressure(data + bytes(20))
-        assert wire.stamp_ns(data) is None
+        assert wire.stamp_ns(data) == sec * NS + nanosec  # raw: the recorder restamps it
 
 
 # ---------------------------------------------------------------------------- resource bounds
