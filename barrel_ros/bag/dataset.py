@@ -3,30 +3,48 @@
 :func:`load_run` reads a bag (rosbag2 MCAP directory, bare ``.mcap``, unfinalised or truncated;
 see :mod:`barrel_ros.bag.reader`) into a :class:`RunData`: one row per encoder sample, the
 encoder being the time base. Streams with a header are joined on ``header.frame_id`` (the sample
-index), else on ``header.stamp``; the bare ``/barrel/valve_command`` (Float64, no header) is
-joined by order, and only when the stamped copy ``u`` of ``/barrel/controller/state`` is absent.
-Missing samples are NaN.
+index) **only**: a message whose frame_id is not a sample index (malformed) or repeats one
+already received (a second writer) is dropped and counted (:class:`StreamJoin`), never used to
+re-align the others. Only a stream that has no sample index in any message falls back to its
+stamps, else to its order (stated in the warnings). The bare ``/barrel/valve_command`` (Float64,
+no header) is the command only when the stamped copy ``u`` of ``/barrel/controller/state`` is
+absent, and is then joined by order from the first sample with a reference. Missing samples are
+NaN.
+
+**Controlled segment.** The run is the samples from the first to the last that have both a
+reference and a command: a HIL bag also holds what the rig streamed before the trajectory
+started and after the controller stopped, and :class:`ControlledSegment` says how many samples
+were left out and why. Bags without a reference are kept whole.
 
 What a bag from the real rig (through HIL) lacks, the run simply does not have: ground truth
 (``truth is None``), perhaps the estimate or the controller state. :meth:`RunData.require_tracking`
 says, in one sentence, what is missing for tracking metrics and what can still be analysed.
 
-**Loop timing** comes from the recorder's receive times (the bag's log time) where the bag has
-them: the latency proxy is log time of controller state k − log time of encoder k (or, when the
-recorder wrote sample stamps as log times, the bare valve command's receive time − stamp of its
-sample, which in real time is the plant's clock at publication). Offline and lockstep bags
-are stamped k·Ts exactly and their commands carry no receive times: no latency is reported.
-Missed samples are gaps in the encoder indices plus samples without a command.
+**Stamps.** An encoder stamp that is negative or more than :data:`STAMP_TOLERANCE_NS` away from
+where its neighbours' stamps put it (a far-future or garbled clock) is out of range: counted and
+reported, and its sample's time interpolated from its neighbours.
+
+**Loop timing** (over the controlled segment) comes from the recorder's receive times where the
+bag has them: log time of controller state k − log time of encoder k when the encoder was logged
+at its receive time; else (the suite's recorder logs stamped messages at their stamp) the bare
+valve command's receive time − the stamp of the sample it commands. Each bare command is paired
+with the controller state it copies (same value, in order, as the plant's latency probe does),
+so extra commands (a 0 V at stop, a second writer) never shift the pairing: they are counted as
+unmatched. Offline and lockstep bags are stamped k·Ts exactly and their commands carry no
+receive times: no latency is reported. Missed samples are gaps in the encoder indices plus
+samples without a command, within the controlled segment.
 
 :func:`raw_messages` yields the raw CDR bytes of chosen topics in log-time order (for replay).
 """
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import math
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -46,6 +64,7 @@ from barrel_ros.core.loop import RunConfig
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
 
 #: Atmospheric pressure used to turn the bag's absolute pressures into gauge [Pa].
 ATMOSPHERIC = 101325.0
@@ -53,6 +72,99 @@ ATMOSPHERIC = 101325.0
 DEFAULT_SAMPLE_PERIOD = 0.002
 #: Topics a bag of this suite is recognised by.
 CONTRACT_NAMES = frozenset(t.name for t in contract.TOPICS)
+#: An encoder stamp further than this from where its neighbours put it is out of range [ns].
+STAMP_TOLERANCE_NS = contract.NS
+#: Neighbours on each side that an encoder stamp is checked against.
+STAMP_NEIGHBOURS = 5
+#: Rows per block of the running median of the stamp check (bounds its memory).
+_MEDIAN_BLOCK = 1 << 18
+
+
+@dataclasses.dataclass(frozen=True)
+class StreamJoin:
+    """How one stream was placed on the encoder's samples, and what was dropped.
+
+    Attributes:
+        topic: Topic name.
+        messages: Messages of the topic in the bag.
+        joined_by: ``'index'`` (frame_id), ``'stamp'`` or ``'order'`` (the fallbacks for a
+            stream without any sample index).
+        malformed: Messages dropped because their frame_id is not a sample index (1 to 12
+            ASCII digits) while the stream's other messages have one.
+        duplicates: Messages dropped because their sample index was already received (the
+            first message of each sample is kept).
+        differing: Of the duplicates, those whose values differ from the kept message.
+        unmatched: Messages for samples the encoder does not have.
+    """
+
+    topic: str
+    messages: int
+    joined_by: str
+    malformed: int = 0
+    duplicates: int = 0
+    differing: int = 0
+    unmatched: int = 0
+
+    def notes(self) -> list[str]:
+        """One warning per kind of dropped or unplaced message (none if all were placed)."""
+        out = []
+        if self.malformed:
+            out.append(f'{self.topic}: dropped {self.malformed} of {self.messages} messages '
+                       'whose frame_id is not a sample index (1 to 12 ASCII digits): a second '
+                       'writer?')
+        if self.duplicates:
+            out.append(f'{self.topic}: dropped {self.duplicates} messages repeating a sample '
+                       f'index already received ({self.differing} with other values): a second '
+                       'writer? the first message of each sample is kept')
+        if self.unmatched:
+            out.append(f'{self.topic}: {self.unmatched} messages for samples the encoder does '
+                       'not have')
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """The counts for reports."""
+        return dataclasses.asdict(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class ControlledSegment:
+    """The samples analysed: from the first to the last with both a reference and a command.
+
+    Attributes:
+        first_index: Sample index k of the first sample analysed.
+        last_index: Sample index k of the last sample analysed.
+        left_before: Samples of the bag before the segment.
+        left_after: Samples of the bag after the segment.
+        before: What the segment starts at (e.g. ``'the first reference'``).
+        after: What the segment ends at (e.g. ``'the last command'``).
+        source: What streamed outside the run (``'rig'`` or ``'plant'``).
+    """
+
+    first_index: int
+    last_index: int
+    left_before: int = 0
+    left_after: int = 0
+    before: str = ''
+    after: str = ''
+    source: str = 'rig'
+
+    @property
+    def note(self) -> str:
+        """What was left out and why (``''`` if nothing was)."""
+        if not self.left_before and not self.left_after:
+            return ''
+        parts = []
+        if self.left_before:
+            parts.append(f'{self.left_before} samples before {self.before}')
+        if self.left_after:
+            parts.append(f'{self.left_after} after {self.after}' if parts else
+                         f'{self.left_after} samples after {self.after}')
+        return (f'left out {" and ".join(parts)}: the {self.source} streamed outside the run '
+                f'(analysed: samples k = {self.first_index} … {self.last_index})')
+
+    def to_dict(self) -> dict[str, Any]:
+        """The segment for reports."""
+        return {**dataclasses.asdict(self), 'note': self.note or None}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,6 +183,9 @@ class LoopTiming:
         latency_source: How the latency proxy was measured ('' when not measurable).
         latency: The per-sample latency proxy [ms] (empty when not measurable).
         note: Why latency is not reported, if it is not.
+        unmatched_commands: Bare valve commands paired with no controller state (extra
+            commands: a 0 V at stop, a second writer), left out of the latency.
+        stamps_out_of_range: Encoder stamps out of range in the segment (not timed).
     """
 
     samples: int
@@ -84,6 +199,8 @@ class LoopTiming:
     latency_source: str
     latency: FloatArray
     note: str
+    unmatched_commands: int = 0
+    stamps_out_of_range: int = 0
 
     @property
     def missed(self) -> int:
@@ -122,8 +239,11 @@ class RunData:
         pressure_b: Port B gauge pressure [Pa] (``None`` if absent).
         estimate: ξ̂1, ξ̂2, ξ̂3, d̂ [rad, rad/s, rad/s², rad/s²] (``None`` if absent).
         truth: Ground-truth columns by contract field name (``None``: not an emulator bag).
-        timing: Loop timing.
-        warnings: Notes on partial data (truncation, gaps, missing streams).
+        timing: Loop timing (over the controlled segment).
+        warnings: Notes on partial data (truncation, gaps, missing streams, dropped messages).
+        streams: How each stream was joined and what was dropped, by topic.
+        segment: The controlled segment the run was cut to.
+        stamps_out_of_range: Encoder stamps out of range in the whole bag.
     """
 
     path: Path
@@ -146,6 +266,9 @@ class RunData:
     truth: dict[str, FloatArray] | None
     timing: LoopTiming
     warnings: tuple[str, ...]
+    streams: dict[str, StreamJoin] = dataclasses.field(default_factory=dict)
+    segment: ControlledSegment | None = None
+    stamps_out_of_range: int = 0
 
     def __len__(self) -> int:
         return int(self.index.shape[0])
@@ -236,6 +359,365 @@ def _describe(bag: Bag) -> str:
     return ', '.join(have) if have else 'no readable messages'
 
 
+@dataclasses.dataclass(frozen=True)
+class _TimeBase:
+    """The encoder rows the run is built on.
+
+    Attributes:
+        index: Sample index of each row (sorted, unique).
+        keep: Encoder message of each row.
+        stamp: Its header stamp [ns] as recorded.
+        stamp_ok: Whether that stamp is in range.
+        kind: How rows were numbered: ``'index'``, else ``'stamp'`` or ``'order'``.
+        join: What was dropped from the encoder stream.
+    """
+
+    index: IntArray
+    keep: IntArray
+    stamp: IntArray
+    stamp_ok: BoolArray
+    kind: str
+    join: StreamJoin
+
+    def sliced(self, a: int, b: int) -> _TimeBase:
+        """Rows ``a`` to ``b - 1``."""
+        return dataclasses.replace(self, index=self.index[a:b], keep=self.keep[a:b],
+                                   stamp=self.stamp[a:b], stamp_ok=self.stamp_ok[a:b])
+
+
+def run_from_bag(bag: Bag) -> RunData:
+    """Align the series of an already-read bag (see :func:`load_run`).
+
+    Raises:
+        BagError: As :func:`load_run`.
+    """
+    info = bag.info
+    series = {n: s for n, s in bag.series.items() if len(s)}
+    warnings = list(info.problems)
+    enc = _check_bag(bag, series)
+
+    base = _time_base(enc, warnings)
+    streams = {enc.name: base.join}
+
+    def vec(topic: contract.Topic, fields: int | None = None) -> FloatArray | None:
+        s = series.get(topic.name)
+        if s is None:
+            return None
+        cols = ([_column_or_nan(s, f) for f in topic.field_names[:fields]]
+                if topic.field_names else [_column(s, 'fluid_pressure')])
+        out, join = _join(s, base, cols)
+        streams[s.name] = join
+        return out
+
+    reference = vec(contract.REFERENCE)
+    estimate = vec(contract.ESTIMATE, 4)  # the measured sample it carries is in the sensors
+    state = vec(contract.CONTROLLER_STATE)
+    truth_mat = vec(contract.GROUND_TRUTH)
+    pa = vec(contract.PRESSURE_A, 1)
+    pb = vec(contract.PRESSURE_B, 1)
+    if pa is not None:
+        pa = pa[:, 0] - ATMOSPHERIC
+    if pb is not None:
+        pb = pb[:, 0] - ATMOSPHERIC
+    bare = series.get(contract.VALVE_COMMAND.name)
+    command, source, sliding, saturated = _command(state, bare, reference, base.index.size,
+                                                   warnings)
+    for join in streams.values():
+        warnings.extend(join.notes())
+
+    # the controlled segment: from the first to the last sample with a reference and a command
+    segment = _controlled(base.index, reference, command, truth_mat is not None)
+    a = int(np.searchsorted(base.index, segment.first_index))
+    b = int(np.searchsorted(base.index, segment.last_index)) + 1
+    if segment.note:
+        warnings.append(segment.note)
+
+    def cut(arr: FloatArray | None) -> FloatArray | None:
+        return None if arr is None else arr[a:b]
+
+    seg = base.sliced(a, b)
+    reference, estimate, state, truth_mat = (cut(reference), cut(estimate), cut(state),
+                                             cut(truth_mat))
+    pa, pb, command, sliding, saturated = (cut(pa), cut(pb), cut(command), cut(sliding),
+                                           cut(saturated))
+    n = seg.index.size
+    bad_stamps = int((~base.stamp_ok).sum())
+    if bad_stamps:
+        warnings.append(f'{enc.name}: {bad_stamps} stamps out of range (negative, or more than '
+                        f'{STAMP_TOLERANCE_NS / contract.NS:g} s from their neighbours\' '
+                        'stamps): not timed; their samples\' times are interpolated')
+    ts, time = _times(seg, warnings)
+    angle = _column(enc, 'barrel_elevation')[seg.keep]
+    truth = (None if truth_mat is None else
+             {f: truth_mat[:, i] for i, f in enumerate(contract.GROUND_TRUTH.field_names)})
+    for label, arr in (('reference', reference), ('command', command)):
+        if arr is not None:
+            missing = int((~np.isfinite(arr if arr.ndim == 1 else arr[:, 0])).sum())
+            if missing:
+                warnings.append(f'{missing} of {n} samples have no {label}')
+    if reference is None:
+        warnings.append(f'no {contract.REFERENCE.name}: no tracking metrics')
+    if command is None:
+        warnings.append(f'no command ({contract.CONTROLLER_STATE.name} or '
+                        f'{contract.VALVE_COMMAND.name}): no effort or chattering metrics')
+
+    config, text = _config(series.get(contract.RUN_CONFIG.name), warnings)
+    timing = _timing(enc, base, seg, a, series.get(contract.CONTROLLER_STATE.name), bare,
+                     command)
+    if timing.missed_encoder:
+        warnings.append(f'{timing.missed_encoder} encoder samples missing between '
+                        f'{timing.first_index} and {timing.last_index}')
+    if timing.unmatched_commands:
+        warnings.append(f'{contract.VALVE_COMMAND.name}: {timing.unmatched_commands} commands '
+                        f'match no {contract.CONTROLLER_STATE.name} (extra commands: a 0 V at '
+                        'stop, a second writer?): left out of the latency')
+    return RunData(
+        path=info.path, info=info, config=config, config_text=text, index=seg.index,
+        stamp_ns=seg.stamp, time=time, sample_period=ts, angle=angle, reference=reference,
+        command=command, command_source=source, sliding=sliding, saturated=saturated,
+        pressure_a=pa, pressure_b=pb, estimate=estimate, truth=truth, timing=timing,
+        warnings=tuple(warnings), streams=streams, segment=segment,
+        stamps_out_of_range=bad_stamps)
+
+
+def _command(state: FloatArray | None, cmd: TopicSeries | None, reference: FloatArray | None,
+             n: int, warnings: list[str]
+             ) -> tuple[FloatArray | None, str, FloatArray | None, FloatArray | None]:
+    """Command, its source topic, sliding variable and saturation flags."""
+    if state is not None:
+        return state[:, 0], contract.CONTROLLER_STATE.name, state[:, 1], state[:, 3]
+    if cmd is None:
+        return None, '', None, None
+    start = 0
+    if reference is not None and np.isfinite(reference[:, 0]).any():
+        start = int(np.argmax(np.isfinite(reference[:, 0])))
+    values = cmd.values[np.argsort(cmd.log_ns, kind='stable'), 0]
+    command = np.full(n, np.nan)
+    m = min(n - start, values.size)
+    command[start:start + m] = values[:m]
+    if values.size != n - start:
+        warnings.append(f'{contract.VALVE_COMMAND.name} has {values.size} messages for '
+                        f'{n - start} encoder samples from the first reference on: joined by '
+                        'order, alignment approximate')
+    return command, contract.VALVE_COMMAND.name, None, None
+
+
+def _column(s: TopicSeries, field: str) -> FloatArray:
+    if field in s.field_names:
+        return s.column(field)
+    if s.values.shape[1]:
+        return s.values[:, 0]
+    return np.full(len(s), np.nan)
+
+
+def _column_or_nan(s: TopicSeries, field: str) -> FloatArray:
+    if field in s.field_names:
+        return s.column(field)
+    return np.full(len(s), np.nan)
+
+
+def _first_of_each(keys: IntArray, rows: IntArray, values: FloatArray
+                   ) -> tuple[IntArray, IntArray, int, int]:
+    """Unique keys, the first row of each (file order), duplicates and differing duplicates."""
+    uniq, first = np.unique(keys, return_index=True)
+    dups = keys.size - uniq.size
+    differing = 0
+    if dups:
+        is_first = np.zeros(keys.size, dtype=bool)
+        is_first[first] = True
+        extra = np.flatnonzero(~is_first)
+        kept = first[np.searchsorted(uniq, keys[extra])]
+        va, vb = values[rows[extra]], values[rows[kept]]
+        same = (va == vb) | (np.isnan(va) & np.isnan(vb))
+        differing = int((~same.all(axis=1)).sum()) if same.ndim == 2 else int((~same).sum())
+    return uniq.astype(np.int64), rows[first].astype(np.int64), dups, differing
+
+
+def _time_base(enc: TopicSeries, warnings: list[str]) -> _TimeBase:
+    """The encoder rows, numbered by sample index (malformed and repeated indices dropped).
+
+    Only an encoder stream without any sample index falls back to numbering its messages by
+    stamp order (all stamps non-negative), else by file order.
+    """
+    valid = enc.index >= 0
+    malformed = 0
+    if valid.any():
+        kind = 'index'
+        rows = np.flatnonzero(valid).astype(np.int64)
+        keys = enc.index[rows]
+        malformed = int((~valid).sum())
+    else:
+        rows = np.arange(len(enc), dtype=np.int64)
+        if (enc.stamp_ns >= 0).all():
+            kind = 'stamp'
+            keys = np.empty(len(enc), dtype=np.int64)
+            keys[np.argsort(enc.stamp_ns, kind='stable')] = np.arange(len(enc))
+            how = 'samples numbered by stamp order'
+        else:
+            kind = 'order'
+            keys = rows.copy()
+            how = 'samples numbered in file order (the stamps are not usable either)'
+        warnings.append(f'{contract.ENCODER.name} has no sample index in any frame_id: {how}, '
+                        'the fallback for bags without indices; the other streams are joined '
+                        'by stamp, else by order')
+    index, keep, dups, differing = _first_of_each(keys, rows, enc.values)
+    stamp = enc.stamp_ns[keep].astype(np.int64)
+    ok = stamps_in_range(index, stamp)
+    join = StreamJoin(enc.name, len(enc), kind, malformed, dups, differing)
+    return _TimeBase(index, keep, stamp, ok, kind, join)
+
+
+def _running_median(v: FloatArray, half: int) -> FloatArray:
+    """Median of each value and its ``half`` neighbours on each side (mirrored at the ends)."""
+    padded = np.pad(v, half, mode='reflect')
+    out = np.empty_like(v)
+    for a in range(0, v.size, _MEDIAN_BLOCK):
+        b = min(a + _MEDIAN_BLOCK, v.size)
+        windows = np.lib.stride_tricks.sliding_window_view(padded[a:b + 2 * half], 2 * half + 1)
+        out[a:b] = np.median(windows, axis=1)
+    return out
+
+
+def stamps_in_range(index: IntArray, stamp: IntArray) -> BoolArray:
+    """Whether each stamp is in range: non-negative and near where its neighbours put it.
+
+    A stamp is out of range when it is negative, or when its offset from k·Ts (Ts the median
+    period) is more than :data:`STAMP_TOLERANCE_NS` from the median offset of its
+    :data:`STAMP_NEIGHBOURS` neighbours on each side: one far-future (or garbled) stamp among
+    consecutive ones. A clock that steps (late ticks, a clock adjustment) moves the median with
+    it and is not out of range.
+
+    Args:
+        index: Sample indices, increasing.
+        stamp: Header stamps [ns].
+
+    Returns:
+        ``True`` where the stamp is in range.
+    """
+    ok = stamp >= 0
+    if int(ok.sum()) < 3:
+        return ok
+    k = index[ok].astype(np.float64)
+    v = stamp[ok].astype(np.float64)
+    per = np.diff(v) / np.diff(k)
+    per = per[np.isfinite(per) & (per > 0)]
+    ts = float(np.median(per)) if per.size else DEFAULT_SAMPLE_PERIOD * contract.NS
+    offset = (v - v[0]) - (k - k[0]) * ts
+    half = min(STAMP_NEIGHBOURS, offset.size - 1)
+    near = np.abs(offset - _running_median(offset, half)) <= STAMP_TOLERANCE_NS
+    ok[np.flatnonzero(ok)] = near
+    return ok
+
+
+def _times(seg: _TimeBase, warnings: list[str]) -> tuple[float, FloatArray]:
+    """Median sample period [s] and sample times from the first row [s].
+
+    In-range stamps give the times; rows with an out-of-range stamp are interpolated (or
+    extrapolated by the period) from them. Without two increasing in-range stamps the times
+    come from the sample index and :data:`DEFAULT_SAMPLE_PERIOD`.
+    """
+    idx = seg.index.astype(np.float64)
+    good = np.flatnonzero(seg.stamp_ok)
+    if good.size >= 2:
+        k = idx[good]
+        rel = seg.stamp[good] - seg.stamp[good[0]]
+        v = rel.astype(np.float64) / contract.NS
+        if np.all(np.diff(rel) > 0):
+            ts = float(np.median(np.diff(rel) / np.diff(k))) / contract.NS
+            t = np.interp(idx, k, v)
+            t[idx < k[0]] = v[0] + (idx[idx < k[0]] - k[0]) * ts
+            t[idx > k[-1]] = v[-1] + (idx[idx > k[-1]] - k[-1]) * ts
+            return ts, (t - t[0]).astype(np.float64)
+        back = int((np.diff(rel) <= 0).sum())
+        warnings.append(f'{contract.ENCODER.name}: stamps do not increase with the sample '
+                        f'index at {back} samples (clock stepped back?): times from the sample '
+                        f'index at {DEFAULT_SAMPLE_PERIOD * 1e3:g} ms')
+    ts = DEFAULT_SAMPLE_PERIOD
+    return ts, ((idx - idx[0]) * ts if idx.size else idx).astype(np.float64)
+
+
+def _positions(axis: IntArray, keys: IntArray) -> IntArray:
+    """Position of each key in ``axis`` (any order, unique), −1 where it is absent."""
+    order = np.argsort(axis, kind='stable')
+    sorted_axis = axis[order]
+    pos = np.searchsorted(sorted_axis, keys)
+    found = pos < axis.size
+    found[found] = sorted_axis[pos[found]] == keys[found]
+    out = np.full(keys.size, -1, dtype=np.int64)
+    out[found] = order[pos[found]]
+    return out
+
+
+def _join(s: TopicSeries, base: _TimeBase, columns: list[FloatArray]
+          ) -> tuple[FloatArray, StreamJoin]:
+    """Place the rows of ``s`` on the encoder's rows, by sample index only.
+
+    A stream with sample indices is joined on them: messages without a valid index, or
+    repeating one already seen, are dropped and counted. Only a stream without any index (or an
+    encoder without any) is joined by stamp (exact, on the in-range encoder stamps), else by
+    order, and the warning says so.
+
+    Returns:
+        The joined values (NaN where no message) and the join's report.
+    """
+    n = base.index.size
+    out = np.full((n, len(columns)), np.nan)
+    values = np.column_stack(columns) if columns else np.zeros((len(s), 0))
+    valid = s.index >= 0
+    malformed = 0
+    if base.kind == 'index' and valid.any():
+        by, axis = 'index', base.index
+        rows = np.flatnonzero(valid).astype(np.int64)
+        keys = s.index[rows]
+        malformed = int((~valid).sum())
+    elif base.stamp_ok.any() and (s.stamp_ns >= 0).any():
+        by = 'stamp'
+        axis = np.where(base.stamp_ok, base.stamp, -1)
+        rows = np.flatnonzero(s.stamp_ns >= 0).astype(np.int64)
+        keys = s.stamp_ns[rows]
+    else:
+        m = min(n, len(s))
+        out[:m] = values[:m]
+        return out, StreamJoin(s.name, len(s), 'order', unmatched=len(s) - m)
+    _, first, dups, differing = _first_of_each(keys, rows, values)
+    pos = _positions(axis, s.index[first] if by == 'index' else s.stamp_ns[first])
+    ok = pos >= 0
+    out[pos[ok]] = values[first[ok]]
+    join = StreamJoin(s.name, len(s), by, malformed, dups, differing, int((~ok).sum()))
+    return out, join
+
+
+def _controlled(index: IntArray, reference: FloatArray | None, command: FloatArray | None,
+                emulator: bool) -> ControlledSegment:
+    """The samples from the first to the last with a reference and (if any) a command."""
+    whole = ControlledSegment(int(index[0]), int(index[-1]))
+    if reference is None:
+        return whole
+    has_ref = np.isfinite(reference[:, 0])
+    has_cmd = np.isfinite(command) if command is not None else has_ref
+    both = has_ref & has_cmd
+    if not both.any():
+        return whole
+    a, b = int(np.argmax(both)), int(both.size - 1 - np.argmax(both[::-1]))
+    if a == 0 and b == both.size - 1:
+        return whole
+
+    def first(mask: BoolArray) -> int:
+        return int(np.argmax(mask))
+
+    def last(mask: BoolArray) -> int:
+        return int(mask.size - 1 - np.argmax(mask[::-1]))
+
+    ref_a, cmd_a = first(has_ref), first(has_cmd)
+    ref_b, cmd_b = last(has_ref), last(has_cmd)
+    before = ('the first reference and command' if ref_a == cmd_a
+              else 'the first reference' if ref_a > cmd_a else 'the first command')
+    after = ('the last reference and command' if ref_b == cmd_b
+             else 'the last reference' if ref_b < cmd_b else 'the last command')
+    return ControlledSegment(int(index[a]), int(index[b]), a, both.size - 1 - b, before, after,
+                             'rig' if not emulator else 'plant')
+
+
 def _check_bag(bag: Bag, series: dict[str, TopicSeries]) -> TopicSeries:
     """The encoder series, after checking the bag is a non-empty contract bag.
 
@@ -269,156 +751,6 @@ def _check_bag(bag: Bag, series: dict[str, TopicSeries]) -> TopicSeries:
     return enc
 
 
-def run_from_bag(bag: Bag) -> RunData:
-    """Align the series of an already-read bag (see :func:`load_run`).
-
-    Raises:
-        BagError: As :func:`load_run`.
-    """
-    info = bag.info
-    series = {n: s for n, s in bag.series.items() if len(s)}
-    warnings = list(info.problems)
-    enc = _check_bag(bag, series)
-
-    index, stamp, keep = _time_base(enc, warnings)
-    n = index.size
-    ts = _sample_period(index, stamp)
-    time = ((stamp - stamp[0]) / contract.NS if (stamp >= 0).all()
-            else (index - index[0]) * ts).astype(np.float64)
-    angle = _column(enc, 'barrel_elevation')[keep]
-
-    def vec(topic: contract.Topic, fields: int | None = None) -> FloatArray | None:
-        s = series.get(topic.name)
-        if s is None:
-            return None
-        return _join(s, index, stamp,
-                     [_column_or_nan(s, f) for f in topic.field_names[:fields]], warnings)
-
-    reference = vec(contract.REFERENCE)
-    estimate = vec(contract.ESTIMATE, 4)  # the measured sample it carries is in the sensors
-    state = vec(contract.CONTROLLER_STATE)
-    truth_mat = vec(contract.GROUND_TRUTH)
-    truth = (None if truth_mat is None else
-             {f: truth_mat[:, i] for i, f in enumerate(contract.GROUND_TRUTH.field_names)})
-    pa = _pressure(series.get(contract.PRESSURE_A.name), index, stamp, warnings)
-    pb = _pressure(series.get(contract.PRESSURE_B.name), index, stamp, warnings)
-
-    command, source, sliding, saturated = _command(state, series.get(contract.VALVE_COMMAND.name),
-                                                   n, warnings)
-    for label, arr in (('reference', reference), ('command', command)):
-        if arr is not None:
-            bad = int((~np.isfinite(arr if arr.ndim == 1 else arr[:, 0])).sum())
-            if bad:
-                warnings.append(f'{bad} of {n} samples have no {label}')
-    if reference is None:
-        warnings.append(f'no {contract.REFERENCE.name}: no tracking metrics')
-    if command is None:
-        warnings.append(f'no command ({contract.CONTROLLER_STATE.name} or '
-                        f'{contract.VALVE_COMMAND.name}): no effort or chattering metrics')
-
-    config, text = _config(series.get(contract.RUN_CONFIG.name), warnings)
-    timing = _timing(enc, keep, index, stamp, series, command)
-    if timing.missed_encoder:
-        warnings.append(f'{timing.missed_encoder} encoder samples missing between '
-                        f'{timing.first_index} and {timing.last_index}')
-    return RunData(
-        path=info.path, info=info, config=config, config_text=text, index=index,
-        stamp_ns=stamp, time=time, sample_period=ts, angle=angle, reference=reference,
-        command=command, command_source=source, sliding=sliding, saturated=saturated,
-        pressure_a=pa, pressure_b=pb, estimate=estimate, truth=truth, timing=timing,
-        warnings=tuple(warnings))
-
-
-def _command(state: FloatArray | None, cmd: TopicSeries | None, n: int, warnings: list[str]
-             ) -> tuple[FloatArray | None, str, FloatArray | None, FloatArray | None]:
-    """Command, its source topic, sliding variable and saturation flags."""
-    if state is not None:
-        return state[:, 0], contract.CONTROLLER_STATE.name, state[:, 1], state[:, 3]
-    if cmd is None:
-        return None, '', None, None
-    command = np.full(n, np.nan)
-    m = min(n, len(cmd))
-    command[:m] = cmd.values[:m, 0]
-    if len(cmd) != n:
-        warnings.append(f'{contract.VALVE_COMMAND.name} has {len(cmd)} messages for {n} '
-                        'encoder samples: joined by order, alignment approximate')
-    return command, contract.VALVE_COMMAND.name, None, None
-
-
-def _column(s: TopicSeries, field: str) -> FloatArray:
-    if field in s.field_names:
-        return s.column(field)
-    if s.values.shape[1]:
-        return s.values[:, 0]
-    return np.full(len(s), np.nan)
-
-
-def _column_or_nan(s: TopicSeries, field: str) -> FloatArray:
-    if field in s.field_names:
-        return s.column(field)
-    return np.full(len(s), np.nan)
-
-
-def _time_base(enc: TopicSeries, warnings: list[str]) -> tuple[IntArray, IntArray, IntArray]:
-    """Sorted unique sample indices of the encoder, their stamps, and the rows kept."""
-    if (enc.index >= 0).all():
-        keys = enc.index
-    elif (enc.stamp_ns >= 0).all():
-        warnings.append(f'{contract.ENCODER.name} has no sample index in frame_id: samples '
-                        'numbered by stamp order')
-        order = np.argsort(enc.stamp_ns, kind='stable')
-        keys = np.empty(len(enc), dtype=np.int64)
-        keys[order] = np.arange(len(enc))
-    else:
-        keys = np.arange(len(enc), dtype=np.int64)
-    index, first = np.unique(keys, return_index=True)
-    if index.size != keys.size:
-        warnings.append(f'{keys.size - index.size} duplicate encoder samples ignored')
-    keep = first.astype(np.int64)
-    stamp = enc.stamp_ns[keep]
-    if not (stamp >= 0).all() or np.any(np.diff(stamp) <= 0):
-        stamp = np.full(index.size, -1, dtype=np.int64)
-    return index.astype(np.int64), stamp.astype(np.int64), keep
-
-
-def _sample_period(index: IntArray, stamp: IntArray) -> float:
-    if index.size >= 2 and (stamp >= 0).all():
-        di = np.diff(index).astype(np.float64)
-        per = np.diff(stamp) / contract.NS / di
-        return float(np.median(per))
-    return DEFAULT_SAMPLE_PERIOD
-
-
-def _join(s: TopicSeries, index: IntArray, stamp: IntArray, columns: list[FloatArray],
-          warnings: list[str]) -> FloatArray:
-    """Place the rows of ``s`` on the encoder's rows (by index, else stamp, else order)."""
-    n = index.size
-    out = np.full((n, len(columns)), np.nan)
-    values = np.column_stack(columns) if columns else np.zeros((len(s), 0))
-    if (s.index >= 0).all():
-        axis, keys = index, s.index
-    elif (s.stamp_ns >= 0).all() and (stamp >= 0).all():
-        axis, keys = stamp, s.stamp_ns
-    else:
-        m = min(n, len(s))
-        out[:m] = values[:m]
-        warnings.append(f'{s.name} has no sample index or stamp: joined by order')
-        return out
-    pos = np.searchsorted(axis, keys)
-    ok = pos < n
-    ok[ok] = axis[pos[ok]] == keys[ok]
-    out[pos[ok]] = values[ok]
-    extra = int((~ok).sum())
-    if extra:
-        warnings.append(f'{s.name}: {extra} messages for samples the encoder does not have')
-    return out
-
-
-def _pressure(s: TopicSeries | None, index: IntArray, stamp: IntArray,
-              warnings: list[str]) -> FloatArray | None:
-    if s is None:
-        return None
-    return _join(s, index, stamp, [s.values[:, 0]], warnings)[:, 0] - ATMOSPHERIC
 
 
 def _config(s: TopicSeries | None, warnings: list[str]) -> tuple[RunConfig | None, str | None]:
@@ -433,45 +765,108 @@ def _config(s: TopicSeries | None, warnings: list[str]) -> tuple[RunConfig | Non
         return None, text
 
 
-def _timing(enc: TopicSeries, keep: IntArray, index: IntArray, stamp: IntArray,
-            series: dict[str, TopicSeries], command: FloatArray | None) -> LoopTiming:
-    n = index.size
-    gaps = int(np.sum(np.maximum(np.diff(index) - 1, 0))) if n >= 2 else 0
+def pair_commands(commands: FloatArray, states: FloatArray) -> IntArray:
+    """Pair each controller state's ``u`` with the bare command that carries it.
+
+    The bare commands (in receive order) are matched to the states (in sample order) by value
+    and order, as the plant's latency probe does: for each state, the first later command equal
+    to its ``u`` (NaN equals NaN). Commands skipped on the way (extra 0 V commands, a second
+    writer) stay unmatched; a state whose command was lost matches none and moves nothing.
+
+    Args:
+        commands: Bare command values [V] in receive order.
+        states: The states' ``u`` [V] in sample order.
+
+    Returns:
+        For each state, the position of its command in ``commands``, or −1.
+    """
+    where: dict[float | str, list[int]] = {}
+    for j, c in enumerate(commands.tolist()):
+        where.setdefault('nan' if math.isnan(c) else c, []).append(j)
+    out = np.full(states.size, -1, dtype=np.int64)
+    nxt = 0
+    for i, u in enumerate(states.tolist()):
+        found = where.get('nan' if math.isnan(u) else u)
+        if not found:
+            continue
+        at = bisect.bisect_left(found, nxt)
+        if at < len(found):
+            out[i] = found[at]
+            nxt = found[at] + 1
+    return out
+
+
+def _timing(enc: TopicSeries, base: _TimeBase, seg: _TimeBase, offset: int,
+            state: TopicSeries | None, cmd: TopicSeries | None,
+            command: FloatArray | None) -> LoopTiming:
+    """Loop timing over the controlled segment (rows ``offset`` … of ``base``)."""
+    n = seg.index.size
+    gaps = int(np.sum(np.maximum(np.diff(seg.index) - 1, 0))) if n >= 2 else 0
     missing_cmd = n if command is None else int((~np.isfinite(command)).sum())
-    if n >= 2 and (stamp >= 0).all():
-        per = np.diff(stamp) / 1e6
+    ok = seg.stamp_ok
+    pair = ok[1:] & ok[:-1] if n >= 2 else np.zeros(0, dtype=bool)
+    if pair.any():
+        per = (np.diff(seg.stamp)[pair]) / 1e6
         p50, p99 = (float(v) for v in np.percentile(per, [50.0, 99.0]))
         pmax = float(per.max())
     else:
         p50 = p99 = pmax = math.nan
+    bad = int((~ok).sum())
     latency = np.zeros(0)
-    source, note = '', ''
-    enc_log = enc.log_ns[keep]
-    state = series.get(contract.CONTROLLER_STATE.name)
-    cmd = series.get(contract.VALVE_COMMAND.name)
-    received = not np.array_equal(enc_log, enc.stamp_ns[keep])
-    # offline and lockstep stamps are exactly k·Ts; real-time stamps are the plant's clock
-    synthetic = n >= 2 and bool(np.array_equal(stamp, index * round(float(np.median(
-        np.diff(stamp) / np.maximum(np.diff(index), 1))))))
-    if state is not None and (state.index >= 0).all() and received:
-        pos = np.searchsorted(index, state.index)
-        ok = pos < n
-        ok[ok] = index[pos[ok]] == state.index[ok]
-        latency = (state.log_ns[ok] - enc_log[pos[ok]]) / 1e6
+    source, note, unmatched = '', '', 0
+    enc_log = enc.log_ns[base.keep]
+    # the encoder was logged at its receive time (not at its stamp) for most samples
+    received = bool(np.mean(enc_log != base.stamp) > 0.5)
+    good, good_k = base.stamp[base.stamp_ok], base.index[base.stamp_ok]
+    period = (round(float(np.median(np.diff(good) / np.maximum(np.diff(good_k), 1))))
+              if good.size >= 2 else 0)
+    synthetic = good.size >= 2 and bool(np.array_equal(good, good_k * period))
+    # the controller states by sample index (first of each), and where they sit in the segment
+    st = state if state is not None and (state.index >= 0).any() else None
+    srows = spos = np.zeros(0, dtype=np.int64)
+    if st is not None:
+        valid = np.flatnonzero(st.index >= 0).astype(np.int64)
+        keys, srows, _, _ = _first_of_each(st.index[valid], valid, st.values)
+        spos = _positions(base.index, keys) if base.kind == 'index' else np.full(
+            keys.size, -1, dtype=np.int64)
+    in_seg = (spos >= offset) & (spos < offset + n)
+    if st is not None and received:
+        latency = (st.log_ns[srows[in_seg]] - enc_log[spos[in_seg]]) / 1e6
         source = (f'receive time of {contract.CONTROLLER_STATE.name} k − receive time of '
                   f'{contract.ENCODER.name} k')
-    elif cmd is not None and (stamp >= 0).all() and not synthetic:
-        m = min(n, len(cmd))
-        lat = (cmd.log_ns[:m] - stamp[:m]) / 1e6
-        if np.any(lat != 0.0):
+    elif cmd is not None and not synthetic and ok.any():
+        order = np.argsort(cmd.log_ns, kind='stable')
+        values, logs = cmd.values[order, 0], cmd.log_ns[order]
+        if st is not None and in_seg.any():
+            at = pair_commands(values, _column(st, 'u')[srows])
+            unmatched = values.size - int((at >= 0).sum())
+            hit = in_seg & (at >= 0)
+            hit[hit] = ok[spos[hit] - offset]
+            lat = (logs[at[hit]] - seg.stamp[spos[hit] - offset]) / 1e6
+            how = (f'paired with the {contract.CONTROLLER_STATE.name} it copies, by value and '
+                   'order')
+        else:
+            start = 0 if command is None or not np.isfinite(command).any() else int(
+                np.argmax(np.isfinite(command)))
+            m = min(n - start, values.size)
+            idx = np.arange(start, start + m)
+            sel = ok[idx]
+            lat = (logs[:m][sel] - seg.stamp[idx[sel]]) / 1e6
+            how = 'by order from the first controlled sample: approximate'
+        if lat.size and np.any(lat != 0.0):
             latency = lat
-            source = (f'receive time of {contract.VALVE_COMMAND.name} (by order) − stamp of '
+            source = (f'receive time of {contract.VALVE_COMMAND.name} ({how}) − stamp of '
                       f'{contract.ENCODER.name} k')
     if not latency.size:
-        note = ('no receive times in the bag (its log times are the sample stamps: offline or '
-                'lockstep recording): latency not measured')
-    return LoopTiming(n, int(index[0]), int(index[-1]), gaps, missing_cmd, p50, p99, pmax,
-                      source, latency.astype(np.float64), note)
+        if command is None and cmd is None:
+            note = 'no command in the bag: latency not measured'
+        elif not ok.any():
+            note = f'no encoder stamp in range ({bad} out of range): latency not measured'
+        else:
+            note = ('no receive times in the bag (its log times are the sample stamps, k·Ts '
+                    'exactly: offline or lockstep recording): latency not measured')
+    return LoopTiming(n, int(seg.index[0]), int(seg.index[-1]), gaps, missing_cmd, p50, p99,
+                      pmax, source, latency.astype(np.float64), note, unmatched, bad)
 
 
 def raw_messages(path: str | Path, topics: list[str]) -> Iterator[RawMessage]:

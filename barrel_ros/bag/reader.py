@@ -18,9 +18,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import yaml
+import zstandard
 from mcap.exceptions import McapError
-from mcap.records import Channel, Message, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Chunk, McapRecord, Message, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 from rosbags.serde import SerdeError
 from rosbags.typesys import TypesysError
 
@@ -129,21 +130,27 @@ def locate_mcap(path: str | Path) -> tuple[Path, Path | None]:
         meta = path.parent / 'metadata.yaml'
         return path, meta if meta.is_file() else None
     meta = path / 'metadata.yaml'
-    files: list[Path] = []
-    if meta.is_file():
-        try:
-            info = yaml.safe_load(meta.read_text())['rosbag2_bagfile_information']
-            files = [path / f for f in info.get('relative_file_paths', [])
-                     if str(f).endswith('.mcap')]
-        except (yaml.YAMLError, KeyError, TypeError):
-            files = []
-    if not files:
-        files = sorted(path.glob('*.mcap'))
-    if not files:
-        msg = (f'{path}: a directory without an MCAP file is not a bag (no metadata.yaml and '
-               'no *.mcap inside)')
+    files = [f for f in _listed_files(meta) if (path / f).is_file()] if meta.is_file() else []
+    found = [path / f for f in files] or sorted(p for p in path.glob('*.mcap') if p.is_file())
+    if not found:
+        listed = ('metadata.yaml lists no MCAP file that exists and there is no *.mcap inside'
+                  if meta.is_file() else 'no metadata.yaml and no *.mcap inside')
+        msg = f'{path}: a directory without an MCAP file is not a bag ({listed})'
         raise BagError(msg)
-    return files[0], meta if meta.is_file() else None
+    return found[0], meta if meta.is_file() else None
+
+
+def _listed_files(meta: Path) -> list[str]:
+    """The ``.mcap`` files a rosbag2 ``metadata.yaml`` lists (none if it is unreadable)."""
+    try:
+        doc = yaml.safe_load(meta.read_text(encoding='utf-8'))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return []
+    info = doc.get('rosbag2_bagfile_information') if isinstance(doc, dict) else None
+    paths = info.get('relative_file_paths') if isinstance(info, dict) else None
+    if not isinstance(paths, list):
+        return []
+    return [f for f in paths if isinstance(f, str) and f.endswith('.mcap')]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -180,11 +187,51 @@ class StreamState:
     error: str = ''
 
 
+#: Largest uncompressed chunk read [bytes]: recorders write chunks of about 1 MiB; a larger
+#: declared size is a corrupt file, refused before anything is allocated for it.
+MAX_CHUNK_BYTES = 1 << 30
+#: What a corrupt or cut-off MCAP file raises while it is read (mcap, struct, zstandard).
+_MCAP_ERRORS = (McapError, struct.error, EOFError, ValueError, OverflowError,
+                zstandard.ZstdError)
+
+
+def _records(stream: Any, size: int) -> Iterator[McapRecord]:
+    """The records of an MCAP stream, chunks opened here with bounded sizes.
+
+    Raises:
+        McapError: On a record longer than the file, or a chunk of unknown compression, of a
+            declared size above :data:`MAX_CHUNK_BYTES`, or that does not decompress.
+    """
+    for record in StreamReader(stream, emit_chunks=True, record_size_limit=size).records:
+        if not isinstance(record, Chunk):
+            yield record
+            continue
+        if record.compression not in ('', 'zstd', 'lz4'):
+            raise McapError(f'a chunk uses the unknown compression {record.compression!r}')
+        if record.uncompressed_size > MAX_CHUNK_BYTES:
+            raise McapError(f'a chunk declares {record.uncompressed_size} bytes uncompressed '
+                            f'(more than {MAX_CHUNK_BYTES}): corrupt')
+        try:
+            inner = breakup_chunk(record)
+        except RuntimeError as err:  # lz4.frame reports undecodable frames so
+            raise McapError(f'an lz4 chunk does not decompress ({err})') from err
+        yield from inner
+
+
+def _cause(err: BaseException) -> str:
+    """The cause of a read error in words (mcap's EndOfFile carries no message)."""
+    text = str(err).strip()
+    if isinstance(err, EOFError | McapError) and not text:
+        return 'the file ends inside a record'
+    return f'{type(err).__name__}: {text}' if text else type(err).__name__
+
+
 def iter_raw(mcap_path: Path, topics: set[str] | None = None,
              state: StreamState | None = None) -> Iterator[RawMessage]:
     """The raw messages of an MCAP file in file order, up to the last complete chunk.
 
-    A file cut off mid-record ends the iteration (``state.error`` says why) instead of raising.
+    A file cut off or corrupt after its first channel ends the iteration (``state.error``
+    says why) instead of raising.
 
     Args:
         mcap_path: The MCAP file.
@@ -192,15 +239,26 @@ def iter_raw(mcap_path: Path, topics: set[str] | None = None,
         state: Filled in with the channels seen and how the file ended.
 
     Raises:
-        BagError: If the file is not readable as MCAP at all.
+        BagError: If the file cannot be opened, is empty (0 bytes), or is not readable as MCAP
+            up to its first channel; the message names the file and the cause.
     """
     state = state if state is not None else StreamState()
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     count = 0
     try:
-        with mcap_path.open('rb') as stream:
-            for record in StreamReader(stream).records:
+        size = mcap_path.stat().st_size
+        stream = mcap_path.open('rb')
+    except OSError as err:
+        raise BagError(f'{mcap_path}: cannot read the file ({err.strerror or err})') from err
+    if size == 0:
+        stream.close()
+        msg = (f'{mcap_path}: empty file (0 bytes), not an MCAP bag: the recorder stopped '
+               'before writing anything?')
+        raise BagError(msg)
+    with stream:
+        try:
+            for record in _records(stream, size):
                 if isinstance(record, Schema):
                     schemas[record.id] = record
                 elif isinstance(record, Channel):
@@ -215,11 +273,15 @@ def iter_raw(mcap_path: Path, topics: set[str] | None = None,
                     yield RawMessage(ch.topic, schema.name if schema is not None else '',
                                      record.log_time, bytes(record.data),
                                      ch.metadata.get('offered_qos_profiles'))
-        state.complete = True
-    except (McapError, struct.error, EOFError, ValueError) as err:
-        if count == 0 and not channels:
-            raise BagError(f'{mcap_path}: not readable as MCAP ({err})') from err
-        state.error = type(err).__name__
+            state.complete = True
+        except _MCAP_ERRORS as err:
+            if count == 0 and not channels:
+                msg = (f'{mcap_path}: not readable as MCAP ({_cause(err)}; '
+                       f'{size} bytes, no channel before the error)')
+                raise BagError(msg) from err
+            state.error = _cause(err)
+        except OSError as err:
+            raise BagError(f'{mcap_path}: read error ({err.strerror or err})') from err
 
 
 def _decode(msgtype: str, msg: Any) -> tuple[int, int, list[float], tuple[str, ...], str]:
@@ -281,8 +343,8 @@ def open_bag(path: str | Path, topics: list[str] | None = None) -> Bag:
             rows.names = names
         count += 1
     if state.error:
-        problems.append(f'truncated: the MCAP file ends mid-record ({state.error}); '
-                        f'read {count} messages up to the last complete chunk')
+        problems.append(f'truncated: the MCAP file ends mid-record or is corrupt from there on '
+                        f'({state.error}); read {count} messages up to the last complete chunk')
     if undecodable:
         problems.append(f'not decoded (unknown message types): {sorted(undecodable)}')
     series = {topic: _series(topic, rows) for topic, rows in data.items()}

@@ -198,6 +198,9 @@ def analysis_dict(a: Analysis, figures: dict[str, Path] | None = None) -> dict[s
         'whole_run': a.segments.whole.to_dict(),
         'paper': a.paper_figures(),
         'observer': obs,
+        'segment': run.segment.to_dict() if run.segment is not None else None,
+        'streams': {name: join.to_dict() for name, join in run.streams.items()},
+        'stamps_out_of_range': run.stamps_out_of_range,
         'timing': {
             'samples': timing.samples, 'first_index': timing.first_index,
             'last_index': timing.last_index, 'missed_encoder': timing.missed_encoder,
@@ -205,7 +208,9 @@ def analysis_dict(a: Analysis, figures: dict[str, Path] | None = None) -> dict[s
             'period_ms': {'p50': timing.period_p50, 'p99': timing.period_p99,
                           'max': timing.period_max},
             'latency_ms': timing.latency_percentiles() or None,
-            'latency_source': timing.latency_source or None, 'note': timing.note or None},
+            'latency_source': timing.latency_source or None, 'note': timing.note or None,
+            'unmatched_commands': timing.unmatched_commands,
+            'stamps_out_of_range': timing.stamps_out_of_range},
         'warnings': [*run.warnings, *a.warnings],
         'figures': {k: str(v) for k, v in (figures or {}).items()},
     })
@@ -248,12 +253,28 @@ def _timing_lines(run: RunData) -> list[str]:
              f'({t.missed_encoder} encoder gaps, {t.missing_command} without command); '
              f'period p50 {_fmt(t.period_p50)} ms, p99 {_fmt(t.period_p99)} ms, max '
              f'{_fmt(t.period_max)} ms']
+    if t.stamps_out_of_range:
+        lines.append(f'{t.stamps_out_of_range} encoder stamps out of range (not timed)')
     lat = t.latency_percentiles()
     if lat:
         lines.append(f'latency ({t.latency_source}): p50 {lat["p50"]:.3f} ms, p90 '
                      f'{lat["p90"]:.3f} ms, p99 {lat["p99"]:.3f} ms, max {lat["max"]:.3f} ms')
     elif t.note:
         lines.append(t.note)
+    if t.unmatched_commands:
+        lines.append(f'{t.unmatched_commands} bare commands paired with no controller state')
+    return lines
+
+
+def _data_lines(run: RunData) -> list[str]:
+    """What the analysis left out of the bag: outside the controlled segment, dropped."""
+    lines = []
+    if run.segment is not None and run.segment.note:
+        lines.append(run.segment.note)
+    for join in run.streams.values():
+        if join.malformed or join.duplicates:
+            lines.append(f'{join.topic}: dropped {join.malformed} messages with a malformed '
+                         f'sample index and {join.duplicates} repeating one')
     return lines
 
 
@@ -280,6 +301,7 @@ def terminal_report(a: Analysis) -> str:
                   text_table(('channel', 'RMS', 'max|err|', 'bias', 'unit'),
                              _observer_rows(a.observer))]
     lines += ['loop timing: ' + '; '.join(_timing_lines(run))]
+    lines += [f'left out: {line}' for line in _data_lines(run)]
     return '\n'.join(lines)
 
 
@@ -313,6 +335,8 @@ def html_sections(a: Analysis) -> list[tuple[str, str]]:
                          viz.html_table(('channel', 'RMS', 'max|err|', 'bias', 'unit'),
                                         _observer_rows(a.observer))))
     sections.append(('Loop timing', '<p>' + '<br>'.join(_timing_lines(run)) + '</p>'))
+    if _data_lines(run):
+        sections.append(('Left out', '<p>' + '<br>'.join(_data_lines(run)) + '</p>'))
     if run.config_text:
         sections.append(('Run configuration', f'<pre>{run.config_text}</pre>'))
     return sections

@@ -9,6 +9,7 @@ import numpy as np
 import numpy.typing as npt
 
 from barrel_ros.bag import encode
+from barrel_ros.bag.encode import TYPESTORE
 from barrel_ros.bag.writer import BagWriter
 from barrel_ros.core import contract
 from barrel_ros.core.loop import RunConfig
@@ -84,12 +85,50 @@ def sine_run(*, duration: float = 8.0, blend: float = 4.0) -> Run:
                np.full(n, 6e6))
 
 
+def joint_state(topic: contract.Topic, sec: int, nanosec: int, frame_id: str,
+                values: tuple[float, ...]) -> bytes:
+    """CDR bytes of a contract JointState with any stamp and ``frame_id`` (a second writer)."""
+    t = TYPESTORE.types
+    header = t['std_msgs/msg/Header'](stamp=t['builtin_interfaces/msg/Time'](
+        sec=sec, nanosec=nanosec), frame_id=frame_id)
+    empty = np.zeros(0, dtype=np.float64)
+    msg = t['sensor_msgs/msg/JointState'](header=header, name=topic.field_names,
+                                          position=np.asarray(values, dtype=np.float64),
+                                          velocity=empty, effort=empty)
+    return bytes(TYPESTORE.serialize_cdr(msg, topic.msgtype))
+
+
+@dataclasses.dataclass(frozen=True)
+class Extra:
+    """A message a second writer put into the bag, after sample ``after`` of the run.
+
+    Attributes:
+        after: Row of the run (0-based) after whose messages this one is written.
+        topic: Topic name.
+        log_ns: Bag (receive) time [ns].
+        data: CDR bytes.
+    """
+
+    after: int
+    topic: str
+    log_ns: int
+    data: bytes
+
+
+#: Topics a HIL bag has: the rig's, the reference, the estimate and the controller's.
+HIL_TOPICS = (*contract.RIG_TOPICS, contract.REFERENCE, contract.ESTIMATE,
+              contract.CONTROLLER_STATE)
+
+
 def write_bag(path: Path, run: Run, *, config: RunConfig | None = None,
               topics: tuple[contract.Topic, ...] = contract.RECORDED,
               encoder_log_delay_ns: int = 0, state_log_delay_ns: FloatArray | None = None,
+              command_log_delay_ns: FloatArray | None = None,
               skip: tuple[int, ...] = (), no_command: tuple[int, ...] = (),
               estimate_offset: tuple[float, float, float, float] | None = (0.0, 0.01, 0.0, 0.0),
-              ) -> Path:
+              index_offset: int = 0, stamp_base_ns: int = 0, rig_before: int = 0,
+              rig_after: int = 0, extra: tuple[Extra, ...] = (),
+              encoder_stamps: dict[int, int] | None = None) -> Path:
     """Write ``run`` as a contract bag.
 
     Args:
@@ -99,22 +138,51 @@ def write_bag(path: Path, run: Run, *, config: RunConfig | None = None,
         topics: Topics to register and write (others are left out).
         encoder_log_delay_ns: Log time of the encoder = stamp + this.
         state_log_delay_ns: Per-sample log delay of the controller state (and valve command).
+        command_log_delay_ns: Per-sample log delay of the valve command (default: the
+            state's), e.g. the recorder's receive time of the bare command.
         skip: Sample indices with no messages at all (encoder gaps).
         no_command: Sample indices without controller state and valve command.
         estimate_offset: Estimate = truth + this (ξ̂1, ξ̂2, ξ̂3, d̂), or ``None`` for none.
+        index_offset: Sample index of the first rig sample (the rig's tick count).
+        stamp_base_ns: Stamp of sample index 0 [ns] (a real-time clock).
+        rig_before: Samples the rig streamed (encoder and pressures only) before the run.
+        rig_after: Samples the rig streamed after the run.
+        extra: Messages of a second writer, written among the run's.
+        encoder_stamps: Header stamp [ns] of the encoder message of these rows instead of
+            the sample's (a clock glitch; negative allowed); logged at it where it is ≥ 0.
     """
     names = {t.name for t in topics}
+    by_row: dict[int, list[Extra]] = {}
+    for x in extra:
+        by_row.setdefault(x.after, []).append(x)
     with BagWriter(path, topics) as w:
         if config is not None and contract.RUN_CONFIG.name in names:
             w.write(contract.RUN_CONFIG.name, 0, encode.string(config.to_json()))
+
+        def rig_sample(k: int, theta: float, pa: float, pb: float) -> None:
+            stamp = stamp_base_ns + k * TS_NS
+            w.write(contract.ENCODER.name, stamp + encoder_log_delay_ns,
+                    encode.named_vector(stamp, k, contract.ENCODER, (theta,)))
+            w.write(contract.PRESSURE_A.name, stamp,
+                    encode.fluid_pressure(stamp, k, pa + ATM, 1.0))
+            w.write(contract.PRESSURE_B.name, stamp,
+                    encode.fluid_pressure(stamp, k, pb + ATM, 1.0))
+
+        for j in range(rig_before):
+            rig_sample(index_offset + j, float(run.theta[0]), float(run.pa[0]), float(run.pb[0]))
         for i in range(run.n):
-            k = int(run.index[i])
-            if k in skip:
+            k = int(run.index[i]) + index_offset + rig_before
+            if int(run.index[i]) in skip:
+                for x in by_row.get(i, []):
+                    w.write(x.topic, x.log_ns, x.data)
                 continue
-            stamp = k * TS_NS
+            stamp = stamp_base_ns + k * TS_NS
+            enc_stamp = (encoder_stamps or {}).get(i, stamp)
             msgs: list[tuple[str, int, object]] = [
-                (contract.ENCODER.name, stamp + encoder_log_delay_ns,
-                 encode.named_vector(stamp, k, contract.ENCODER, (float(run.theta[i]),))),
+                (contract.ENCODER.name, (enc_stamp if enc_stamp >= 0 else stamp)
+                 + encoder_log_delay_ns,
+                 joint_state(contract.ENCODER, enc_stamp // contract.NS,
+                             enc_stamp % contract.NS, str(k), (float(run.theta[i]),))),
                 (contract.PRESSURE_A.name, stamp,
                  encode.fluid_pressure(stamp, k, float(run.pa[i]) + ATM, 1.0)),
                 (contract.PRESSURE_B.name, stamp,
@@ -133,14 +201,21 @@ def write_bag(path: Path, run: Run, *, config: RunConfig | None = None,
                     stamp, k, contract.ESTIMATE, (float(run.theta[i]) + o[0], 0.1 + o[1],
                                                   o[2], 0.5 + o[3], float(run.theta[i]),
                                                   float(run.pa[i]), float(run.pb[i])))))
-            if k not in no_command:
+            if int(run.index[i]) not in no_command:
                 delay = 0 if state_log_delay_ns is None else int(state_log_delay_ns[i])
+                cmd_delay = delay if command_log_delay_ns is None else int(
+                    command_log_delay_ns[i])
                 sat = 1.0 if abs(run.u[i]) >= 10.0 else 0.0
                 msgs.append((contract.CONTROLLER_STATE.name, stamp + delay, encode.named_vector(
                     stamp, k, contract.CONTROLLER_STATE, (float(run.u[i]), 0.01, 0.0, sat))))
-                msgs.append((contract.VALVE_COMMAND.name, stamp + delay,
+                msgs.append((contract.VALVE_COMMAND.name, stamp + cmd_delay,
                              encode.float64(float(run.u[i]))))
             for name, log, data in msgs:
                 if name in names:
                     w.write(name, log, data)  # type: ignore[arg-type]
+            for x in by_row.get(i, []):
+                w.write(x.topic, x.log_ns, x.data)
+        for j in range(rig_after):
+            rig_sample(index_offset + rig_before + run.n + j, float(run.theta[-1]),
+                       float(run.pa[-1]), float(run.pb[-1]))
     return path
