@@ -597,12 +597,12 @@ def stamps_in_range(index: IntArray, stamp: IntArray) -> BoolArray:
     ok = stamp >= 0
     if int(ok.sum()) < 3:
         return ok
-    k = index[ok].astype(np.float64)
-    v = stamp[ok].astype(np.float64)
+    k = (index[ok] - index[ok][0]).astype(np.float64)
+    v = (stamp[ok] - stamp[ok][0]).astype(np.float64)  # both ≥ 0: no overflow, exact here
     per = np.diff(v) / np.diff(k)
     per = per[np.isfinite(per) & (per > 0)]
     ts = float(np.median(per)) if per.size else DEFAULT_SAMPLE_PERIOD * contract.NS
-    offset = (v - v[0]) - (k - k[0]) * ts
+    offset = v - k * ts
     half = min(STAMP_NEIGHBOURS, offset.size - 1)
     near = np.abs(offset - _running_median(offset, half)) <= STAMP_TOLERANCE_NS
     ok[np.flatnonzero(ok)] = near
@@ -765,17 +765,30 @@ def _config(s: TopicSeries | None, warnings: list[str]) -> tuple[RunConfig | Non
         return None, text
 
 
-def pair_commands(commands: FloatArray, states: FloatArray) -> IntArray:
+#: Equal-valued commands a state may skip past to the one that fits its latency best.
+PAIR_CANDIDATES = 8
+#: Recent pairs whose median latency the pairing expects.
+_PAIR_HISTORY = 15
+
+
+def pair_commands(commands: FloatArray, received_ns: IntArray, states: FloatArray,
+                  stamps_ns: IntArray) -> IntArray:
     """Pair each controller state's ``u`` with the bare command that carries it.
 
     The bare commands (in receive order) are matched to the states (in sample order) by value
-    and order, as the plant's latency probe does: for each state, the first later command equal
-    to its ``u`` (NaN equals NaN). Commands skipped on the way (extra 0 V commands, a second
-    writer) stay unmatched; a state whose command was lost matches none and moves nothing.
+    and order, as the plant's latency probe does: a state takes a later command equal to its
+    ``u`` (NaN equals NaN); commands passed over (extra 0 V commands, a second writer) stay
+    unmatched. Where several equal commands could be the one (a hold at a constant command),
+    receive times decide: among the next :data:`PAIR_CANDIDATES` equal commands the state takes
+    the one whose latency (receive time − stamp) is nearest the median of the recent pairs, and
+    leaves it to the next state when that one has the same ``u`` and fits it better (its own
+    command was lost). A state whose command was lost takes none and moves nothing.
 
     Args:
         commands: Bare command values [V] in receive order.
+        received_ns: Their receive (log) times [ns].
         states: The states' ``u`` [V] in sample order.
+        stamps_ns: The states' sample stamps [ns] (negative: unknown; matched by order).
 
     Returns:
         For each state, the position of its command in ``commands``, or −1.
@@ -783,16 +796,34 @@ def pair_commands(commands: FloatArray, states: FloatArray) -> IntArray:
     where: dict[float | str, list[int]] = {}
     for j, c in enumerate(commands.tolist()):
         where.setdefault('nan' if math.isnan(c) else c, []).append(j)
+    recv = received_ns.tolist()
+    stamps = stamps_ns.tolist()
+    values: list[float | str] = ['nan' if math.isnan(u) else u for u in states.tolist()]
     out = np.full(states.size, -1, dtype=np.int64)
+    recent: list[int] = []
     nxt = 0
-    for i, u in enumerate(states.tolist()):
-        found = where.get('nan' if math.isnan(u) else u)
+    for i, u in enumerate(values):
+        found = where.get(u)
         if not found:
             continue
         at = bisect.bisect_left(found, nxt)
-        if at < len(found):
-            out[i] = found[at]
-            nxt = found[at] + 1
+        cands = found[at:at + PAIR_CANDIDATES]
+        if not cands:
+            continue
+        pick = cands[0]
+        if recent and stamps[i] >= 0:
+            med = sorted(recent)[len(recent) // 2]
+            pick = min(cands, key=lambda j: abs(recv[j] - stamps[i] - med))
+            later = i + 1 < len(values) and values[i + 1] == u and stamps[i + 1] >= 0
+            if later and (abs(recv[pick] - stamps[i + 1] - med)
+                          < abs(recv[pick] - stamps[i] - med)):
+                continue  # this command is the next state's: this one's was lost
+        out[i] = pick
+        nxt = pick + 1
+        if stamps[i] >= 0:
+            recent.append(recv[pick] - stamps[i])
+            if len(recent) > _PAIR_HISTORY:
+                recent.pop(0)
     return out
 
 
@@ -838,7 +869,9 @@ def _timing(enc: TopicSeries, base: _TimeBase, seg: _TimeBase, offset: int,
         order = np.argsort(cmd.log_ns, kind='stable')
         values, logs = cmd.values[order, 0], cmd.log_ns[order]
         if st is not None and in_seg.any():
-            at = pair_commands(values, _column(st, 'u')[srows])
+            sst = st.stamp_ns[srows]
+            sst = np.where(stamps_in_range(st.index[srows], sst), sst, -1)
+            at = pair_commands(values, logs, _column(st, 'u')[srows], sst)
             unmatched = values.size - int((at >= 0).sum())
             hit = in_seg & (at >= 0)
             hit[hit] = ok[spos[hit] - offset]

@@ -221,7 +221,7 @@ def _records(stream: Any, size: int) -> Iterator[McapRecord]:
 def _cause(err: BaseException) -> str:
     """The cause of a read error in words (mcap's EndOfFile carries no message)."""
     text = str(err).strip()
-    if isinstance(err, EOFError | McapError) and not text:
+    if isinstance(err, EOFError | struct.error) or (isinstance(err, McapError) and not text):
         return 'the file ends inside a record'
     return f'{type(err).__name__}: {text}' if text else type(err).__name__
 

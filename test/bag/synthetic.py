@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -98,6 +99,22 @@ def joint_state(topic: contract.Topic, sec: int, nanosec: int, frame_id: str,
     return bytes(TYPESTORE.serialize_cdr(msg, topic.msgtype))
 
 
+def vector(stamp_ns: int, frame_id: str, topic: contract.Topic,
+           values: tuple[float, ...]) -> bytes:
+    """CDR bytes of a contract named vector stamped ``stamp_ns`` (may be negative)."""
+    return joint_state(topic, stamp_ns // contract.NS, stamp_ns % contract.NS, frame_id, values)
+
+
+def pressure(stamp_ns: int, frame_id: str, absolute: float) -> bytes:
+    """CDR bytes of a FluidPressure [Pa absolute] with any ``frame_id``."""
+    t = TYPESTORE.types
+    header = t['std_msgs/msg/Header'](stamp=t['builtin_interfaces/msg/Time'](
+        sec=stamp_ns // contract.NS, nanosec=stamp_ns % contract.NS), frame_id=frame_id)
+    msg = t['sensor_msgs/msg/FluidPressure'](header=header, fluid_pressure=absolute,
+                                             variance=1.0)
+    return bytes(TYPESTORE.serialize_cdr(msg, 'sensor_msgs/msg/FluidPressure'))
+
+
 @dataclasses.dataclass(frozen=True)
 class Extra:
     """A message a second writer put into the bag, after sample ``after`` of the run.
@@ -118,6 +135,8 @@ class Extra:
 #: Topics a HIL bag has: the rig's, the reference, the estimate and the controller's.
 HIL_TOPICS = (*contract.RIG_TOPICS, contract.REFERENCE, contract.ESTIMATE,
               contract.CONTROLLER_STATE)
+#: An epoch-based clock, as real-time stamps are [ns].
+EPOCH_NS = 1_765_000_000 * contract.NS
 
 
 def write_bag(path: Path, run: Run, *, config: RunConfig | None = None,
@@ -125,10 +144,11 @@ def write_bag(path: Path, run: Run, *, config: RunConfig | None = None,
               encoder_log_delay_ns: int = 0, state_log_delay_ns: FloatArray | None = None,
               command_log_delay_ns: FloatArray | None = None,
               skip: tuple[int, ...] = (), no_command: tuple[int, ...] = (),
+              lost_commands: tuple[int, ...] = (),
               estimate_offset: tuple[float, float, float, float] | None = (0.0, 0.01, 0.0, 0.0),
               index_offset: int = 0, stamp_base_ns: int = 0, rig_before: int = 0,
               rig_after: int = 0, extra: tuple[Extra, ...] = (),
-              encoder_stamps: dict[int, int] | None = None) -> Path:
+              encoder_stamps: dict[int, int] | None = None, frame_ids: bool = True) -> Path:
     """Write ``run`` as a contract bag.
 
     Args:
@@ -142,6 +162,7 @@ def write_bag(path: Path, run: Run, *, config: RunConfig | None = None,
             state's), e.g. the recorder's receive time of the bare command.
         skip: Sample indices with no messages at all (encoder gaps).
         no_command: Sample indices without controller state and valve command.
+        lost_commands: Sample indices whose bare valve command is missing (state kept).
         estimate_offset: Estimate = truth + this (ξ̂1, ξ̂2, ξ̂3, d̂), or ``None`` for none.
         index_offset: Sample index of the first rig sample (the rig's tick count).
         stamp_base_ns: Stamp of sample index 0 [ns] (a real-time clock).
@@ -150,6 +171,7 @@ def write_bag(path: Path, run: Run, *, config: RunConfig | None = None,
         extra: Messages of a second writer, written among the run's.
         encoder_stamps: Header stamp [ns] of the encoder message of these rows instead of
             the sample's (a clock glitch; negative allowed); logged at it where it is ≥ 0.
+        frame_ids: Write the sample index into every frame_id (else leave them empty).
     """
     names = {t.name for t in topics}
     by_row: dict[int, list[Extra]] = {}
@@ -161,12 +183,11 @@ def write_bag(path: Path, run: Run, *, config: RunConfig | None = None,
 
         def rig_sample(k: int, theta: float, pa: float, pb: float) -> None:
             stamp = stamp_base_ns + k * TS_NS
+            frame = str(k) if frame_ids else ''
             w.write(contract.ENCODER.name, stamp + encoder_log_delay_ns,
-                    encode.named_vector(stamp, k, contract.ENCODER, (theta,)))
-            w.write(contract.PRESSURE_A.name, stamp,
-                    encode.fluid_pressure(stamp, k, pa + ATM, 1.0))
-            w.write(contract.PRESSURE_B.name, stamp,
-                    encode.fluid_pressure(stamp, k, pb + ATM, 1.0))
+                    vector(stamp, frame, contract.ENCODER, (theta,)))
+            w.write(contract.PRESSURE_A.name, stamp, pressure(stamp, frame, pa + ATM))
+            w.write(contract.PRESSURE_B.name, stamp, pressure(stamp, frame, pb + ATM))
 
         for j in range(rig_before):
             rig_sample(index_offset + j, float(run.theta[0]), float(run.pa[0]), float(run.pb[0]))
@@ -177,45 +198,60 @@ def write_bag(path: Path, run: Run, *, config: RunConfig | None = None,
                     w.write(x.topic, x.log_ns, x.data)
                 continue
             stamp = stamp_base_ns + k * TS_NS
+            frame = str(k) if frame_ids else ''
             enc_stamp = (encoder_stamps or {}).get(i, stamp)
-            msgs: list[tuple[str, int, object]] = [
+            msgs: list[tuple[str, int, bytes]] = [
                 (contract.ENCODER.name, (enc_stamp if enc_stamp >= 0 else stamp)
                  + encoder_log_delay_ns,
-                 joint_state(contract.ENCODER, enc_stamp // contract.NS,
-                             enc_stamp % contract.NS, str(k), (float(run.theta[i]),))),
-                (contract.PRESSURE_A.name, stamp,
-                 encode.fluid_pressure(stamp, k, float(run.pa[i]) + ATM, 1.0)),
-                (contract.PRESSURE_B.name, stamp,
-                 encode.fluid_pressure(stamp, k, float(run.pb[i]) + ATM, 1.0)),
+                 vector(enc_stamp, frame, contract.ENCODER, (float(run.theta[i]),))),
+                (contract.PRESSURE_A.name, stamp, pressure(stamp, frame, float(run.pa[i]) + ATM)),
+                (contract.PRESSURE_B.name, stamp, pressure(stamp, frame, float(run.pb[i]) + ATM)),
                 (contract.GROUND_TRUTH.name, stamp,
-                 encode.named_vector(stamp, k, contract.GROUND_TRUTH, (
+                 vector(stamp, frame, contract.GROUND_TRUTH, (
                      float(run.theta[i]), 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                      float(run.u[i]), 0.5))),
                 (contract.REFERENCE.name, stamp,
-                 encode.named_vector(stamp, k, contract.REFERENCE, (
+                 vector(stamp, frame, contract.REFERENCE, (
                      float(run.xd[i]), float(run.xd_dot[i]), 0.0, 0.0))),
             ]
             if estimate_offset is not None:
                 o = estimate_offset
-                msgs.append((contract.ESTIMATE.name, stamp, encode.named_vector(
-                    stamp, k, contract.ESTIMATE, (float(run.theta[i]) + o[0], 0.1 + o[1],
-                                                  o[2], 0.5 + o[3], float(run.theta[i]),
-                                                  float(run.pa[i]), float(run.pb[i])))))
+                msgs.append((contract.ESTIMATE.name, stamp, vector(
+                    stamp, frame, contract.ESTIMATE, (float(run.theta[i]) + o[0], 0.1 + o[1],
+                                                      o[2], 0.5 + o[3], float(run.theta[i]),
+                                                      float(run.pa[i]), float(run.pb[i])))))
             if int(run.index[i]) not in no_command:
                 delay = 0 if state_log_delay_ns is None else int(state_log_delay_ns[i])
                 cmd_delay = delay if command_log_delay_ns is None else int(
                     command_log_delay_ns[i])
                 sat = 1.0 if abs(run.u[i]) >= 10.0 else 0.0
-                msgs.append((contract.CONTROLLER_STATE.name, stamp + delay, encode.named_vector(
-                    stamp, k, contract.CONTROLLER_STATE, (float(run.u[i]), 0.01, 0.0, sat))))
-                msgs.append((contract.VALVE_COMMAND.name, stamp + cmd_delay,
-                             encode.float64(float(run.u[i]))))
+                msgs.append((contract.CONTROLLER_STATE.name, stamp + delay, vector(
+                    stamp, frame, contract.CONTROLLER_STATE, (float(run.u[i]), 0.01, 0.0, sat))))
+                if int(run.index[i]) not in lost_commands:
+                    msgs.append((contract.VALVE_COMMAND.name, stamp + cmd_delay,
+                                 bytes(encode.float64(float(run.u[i])))))
             for name, log, data in msgs:
                 if name in names:
-                    w.write(name, log, data)  # type: ignore[arg-type]
+                    w.write(name, log, data)
             for x in by_row.get(i, []):
                 w.write(x.topic, x.log_ns, x.data)
         for j in range(rig_after):
             rig_sample(index_offset + rig_before + run.n + j, float(run.theta[-1]),
                        float(run.pa[-1]), float(run.pb[-1]))
     return path
+
+
+#: Receive time of the bare valve command after its sample's stamp in :func:`realtime_bag` [ns].
+COMMAND_DELAY_NS = 400_000
+
+
+def realtime_bag(path: Path, run: Run, *, topics: tuple[contract.Topic, ...] = HIL_TOPICS,
+                 **kwargs: Any) -> Path:
+    """``run`` as the suite's recorder writes a real-time run from the rig (HIL topics).
+
+    Stamps from an epoch-based clock; stamped messages logged at their stamps; the bare valve
+    command logged at its receive time, :data:`COMMAND_DELAY_NS` after its sample's stamp (the
+    true command latency). ``kwargs`` go to :func:`write_bag`.
+    """
+    return write_bag(path, run, topics=topics, stamp_base_ns=EPOCH_NS,
+                     command_log_delay_ns=np.full(run.n, float(COMMAND_DELAY_NS)), **kwargs)

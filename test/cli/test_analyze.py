@@ -5,12 +5,14 @@ from __future__ import annotations
 import json
 import math
 import re
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
+from mcap.writer import Writer as McapWriter
 
 from barrel_ros.cli import analyze
 from barrel_ros.core import contract
@@ -227,3 +229,51 @@ def test_sigkilled_recorder_bag_is_analysed_with_a_warning(
     assert doc['metadata'] is False
     assert doc['command_source'] == contract.VALVE_COMMAND.name
     assert [p['label'] for p in doc['phases']][:2] == ['initial_hold', 'ascending']
+
+
+def _mcap_without_messages(path: Path) -> None:
+    with path.open('wb') as f:
+        w = McapWriter(f)
+        w.start()
+        w.finish()
+
+
+def _bag_dir_with_an_empty_mcap(path: Path) -> Path:
+    path.mkdir()
+    (path / 'run.mcap').write_bytes(b'')
+    return path / 'run.mcap'
+
+
+def _cut(n: int) -> Callable[[Path], None]:
+    def make(path: Path) -> None:
+        src = write_bag(path.parent / 'src', ptp_run(), topics=(contract.ENCODER,))
+        path.write_bytes((src / 'src.mcap').read_bytes()[:n])
+    return make
+
+
+#: Files analyze must refuse: how to make one, and what the one line must say about it.
+REFUSED: dict[str, tuple[Callable[[Path], object], str]] = {
+    'empty .mcap file (0 bytes)': (lambda p: p.write_bytes(b''), 'empty file (0 bytes)'),
+    'valid MCAP without messages': (_mcap_without_messages, 'empty bag: no messages'),
+    'MCAP cut inside its magic': (_cut(5), 'the file ends inside a record'),
+    'MCAP cut after its header': (_cut(40), 'no channel before the error'),
+    'not MCAP at all': (lambda p: p.write_bytes(b'PK\x03\x04 a zip file'), 'invalid magic'),
+    'bag directory holding an empty .mcap': (_bag_dir_with_an_empty_mcap,
+                                             'empty file (0 bytes)'),
+}
+
+
+@pytest.mark.parametrize('case', list(REFUSED))
+def test_every_refusal_names_the_file_and_the_cause(
+        case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    make, cause = REFUSED[case]
+    target = tmp_path / 'run.mcap'
+    made = make(target)
+    named = made if isinstance(made, Path) else target
+    given = named.parent if isinstance(made, Path) else target
+    assert analyze.main([str(given), '--no-figures', '--out', str(tmp_path / 'o')]) == 2
+    line = one_line_error(capsys)
+    assert str(named) in line, line
+    assert cause in line, line
+    reason = line.split(f'{named}:', 1)[1]
+    assert reason.strip(' ():;'), f'no reason given: {line!r}'
