@@ -12,7 +12,6 @@ from typing import Any
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
-from mcap.writer import Writer as McapWriter
 
 from barrel_ros.cli import analyze
 from barrel_ros.core import contract
@@ -232,10 +231,9 @@ def test_sigkilled_recorder_bag_is_analysed_with_a_warning(
 
 
 def _mcap_without_messages(path: Path) -> None:
-    with path.open('wb') as f:
-        w = McapWriter(f)
-        w.start()
-        w.finish()
+    src = write_bag(path.parent / 'src', ptp_run(), topics=(contract.ENCODER,), skip=tuple(
+        range(ptp_run().n)))
+    path.write_bytes((src / 'src.mcap').read_bytes())  # finalised, a channel, no message
 
 
 def _bag_dir_with_an_empty_mcap(path: Path) -> Path:
