@@ -82,6 +82,7 @@ def test_a_signal_to_the_controller_puts_the_valve_at_zero_within_a_sample_or_so
               if t < t_cause]
     assert any(u != 0.0 for u in before[-50:]), 'the controller was not controlling'
     delay = first_zero_after(data, t_cause)
+    print(f'fail-safe: {sig.name} to the controller -> 0 V at the rig after {delay * 1e3:.2f} ms')
     assert delay < SIGNAL_BOUND, f'0 V only {delay * 1e3:.1f} ms after {sig.name}'
     after = [u for (_, u), t in zip(commands, data['command_times_ns'], strict=True)
              if t >= t_cause + delay * 1e9]
@@ -102,5 +103,6 @@ def test_a_killed_observer_puts_the_valve_at_zero_by_the_stale_rule(
     assert rc == 1, procs.output('launch')
     assert "node 'observer' exited" in procs.output('launch')
     delay = first_zero_after(json.loads(rig_out.read_text()), t_cause)
+    print(f'fail-safe: observer killed -> 0 V at the rig after {delay * 1e3:.2f} ms')
     assert delay < LOST_PEER_BOUND, f'0 V only {delay * 1e3:.1f} ms after the observer died'
     assert (bag / 'metadata.yaml').is_file()
