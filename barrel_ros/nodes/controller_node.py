@@ -27,8 +27,10 @@ the rule the offline loop applies too):
   ERROR (not controlling), then returns to OK. While stale, 0 V is re-sent every period. In
   lockstep, time stands still without samples, so there is no staleness timer (the plant's
   lockstep timeout covers a stopped loop).
-* Real time, once control has started: a sample whose reference has not arrived (the
-  trajectory ended, or is late: references are published ahead) gets 0 V, with a WARN.
+* Real time, once control has started: a reference that is late (the trajectory node starved
+  for a moment: references are published ahead) is waited for; once none came for
+  ``safety.stale_periods`` samples (the trajectory ended or stopped), every sample gets 0 V,
+  with a WARN, so the valve never holds a command of a run that has ended.
 * A message whose ``frame_id`` is not a sample index is counted and dropped.
 * Soft angle limits: at or beyond ``safety.soft_max_angle`` a raising command (or at
   ``safety.soft_min_angle`` a lowering one) is replaced by 0 V, with a WARN.
@@ -122,6 +124,7 @@ class ControllerNode(runtime.SuiteNode):
         self._cmd_lock = threading.Lock()
         self.stopped = False
         self.no_reference = 0
+        self._last_referenced = -1  # the latest sample controlled with its reference
         self.undecodable = 0
         # the two inputs of a sample, plus the verdict of its sensor check
         self._slots = runtime.SampleSlots(3, BUFFER)
@@ -201,14 +204,18 @@ class ControllerNode(runtime.SuiteNode):
                 self._publish_zero(est)
                 return
         if entry[_REF] is None:
-            if self.lockstep or not self.ran:
-                return  # lockstep: it comes; before the first command: the run has not begun
+            # lockstep: it comes; before the first command: the run has not begun; a late
+            # reference (the trajectory starved for a moment) is waited for, up to
+            # safety.stale_periods samples after the last one: then 0 V
+            if (self.lockstep or not self.ran
+                    or k - self._last_referenced <= self.safety.stale_periods):
+                return
             self.no_reference += 1
             self._slots.close(k)
             self._publish_zero(est)
             if self.diag.level == OK:
-                self.diag.set(WARN, f'no reference for sample {k} when its sample arrived (the '
-                                    'trajectory ended or is late): 0 V')
+                self.diag.set(WARN, f'no reference since sample {self._last_referenced} (the '
+                                    'trajectory ended or stopped): 0 V')
             return
         conflict = k in slots.conflicted
         slots.close(k)
@@ -314,6 +321,7 @@ class ControllerNode(runtime.SuiteNode):
                                 f'{out.u:.3f} V replaced by 0 V')
         elif self.diag.level != OK:
             self.diag.set(OK, 'running')
+        self._last_referenced = int(est_msg.frame_id)
         if not self._command(u):
             return
         self.pub_state.publish(self._state.encode(est_msg.stamp_ns, est_msg.frame_id, (

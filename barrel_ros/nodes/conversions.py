@@ -11,6 +11,7 @@ nodes see the very numbers the offline loop does.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 from builtin_interfaces.msg import Time
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -125,6 +126,25 @@ def index_of_text(frame_id: str) -> int:
 # ---------------------------------------------------------------------------- raw messages
 # The per-sample hot path: subscriptions deliver CDR bytes (raw=True), publishers take bytes.
 # barrel_ros.nodes.wire decodes XCDR1; anything else goes through rclpy's deserializer.
+def _fallback(data: bytes, msg_type: type) -> Any:
+    """Decode with the rclpy deserializer bytes in an encapsulation the codec does not read.
+
+    Raises:
+        wire.WireError: If rclpy cannot read them either (its ``RMWError`` or any other
+            failure is malformed input, not a reason for the node to die).
+    """
+    try:
+        return deserialize_message(data, msg_type)
+    except Exception as err:  # rclpy raises RMWError, RuntimeError, ...
+        msg = f'not a {msg_type.__name__} in any encoding rclpy reads ({type(err).__name__})'
+        raise wire.WireError(msg) from err
+
+
+def _stamp(header: Header) -> int:
+    """The decoders' stamp rule for a header rclpy decoded (refuses impossible stamps)."""
+    return wire.header_stamp_ns(int(header.stamp.sec), int(header.stamp.nanosec))
+
+
 def decode_joint_positions(data: bytes) -> wire.JointPositions:
     """Stamp, frame_id and positions of a raw ``sensor_msgs/JointState`` (the hot path).
 
@@ -134,9 +154,9 @@ def decode_joint_positions(data: bytes) -> wire.JointPositions:
     try:
         return wire.decode_joint_positions(data)
     except wire.UnsupportedEncodingError:
-        msg = deserialize_message(data, JointState)
-        return wire.JointPositions(stamp_of(msg.header), msg.header.frame_id,
-                                   tuple(msg.position))
+        msg = _fallback(data, JointState)
+        return wire.JointPositions(_stamp(msg.header), msg.header.frame_id,
+                                   tuple(float(v) for v in msg.position))
 
 
 def decode_fluid_pressure(data: bytes) -> wire.FluidPressureFields:
@@ -148,8 +168,8 @@ def decode_fluid_pressure(data: bytes) -> wire.FluidPressureFields:
     try:
         return wire.decode_fluid_pressure(data)
     except wire.UnsupportedEncodingError:
-        msg = deserialize_message(data, FluidPressure)
-        return wire.FluidPressureFields(stamp_of(msg.header), msg.header.frame_id,
+        msg = _fallback(data, FluidPressure)
+        return wire.FluidPressureFields(_stamp(msg.header), msg.header.frame_id,
                                         float(msg.fluid_pressure), float(msg.variance))
 
 
@@ -162,4 +182,4 @@ def decode_float64(data: bytes) -> float:
     try:
         return wire.decode_float64(data)
     except wire.UnsupportedEncodingError:
-        return float(deserialize_message(data, Float64).data)
+        return float(_fallback(data, Float64).data)

@@ -59,10 +59,12 @@ def controlled_run(procs: Processes, ros_env: dict[str, str], tmp_path: Path
              'the launch script to wait for the rig')
     rig_out = tmp_path / 'rig.json'
     rig = start_rig(procs, rig_out)
-    # control runs once the rig was seen and the trajectory started (checked below)
-    wait_for(lambda: 'the rig is publishing' in procs.output('launch') or proc.poll() is not None,
-             90, 'the launch script to see the rig')
-    time.sleep(3.0)
+    # control runs once the rig was seen and the trajectory node is up (checked below)
+    traj_log = Path(f'{bag}.logs') / 'trajectory.log'
+    wait_for(lambda: proc.poll() is not None or (
+        traj_log.is_file() and '[trajectory]: started' in traj_log.read_text()),
+        90, 'the trajectory node to start')
+    time.sleep(2.5)
     assert proc.poll() is None, procs.output('launch')
     return bag, rig_out, proc, rig
 
@@ -72,8 +74,9 @@ def test_a_signal_to_the_controller_puts_the_valve_at_zero_within_a_sample_or_so
         procs: Processes, ros_env: dict[str, str], tmp_path: Path, sig: signal.Signals) -> None:
     bag, rig_out, proc, rig = controlled_run(procs, ros_env, tmp_path)
     logs = Path(f'{bag}.logs')
+    pid = node_pid(logs, 'controller')
     t_cause = time.monotonic_ns()
-    os.kill(node_pid(logs, 'controller'), sig)
+    os.kill(pid, sig)
     proc.wait(timeout=90)
     Processes.stop(rig)
     data = json.loads(rig_out.read_text())
@@ -96,8 +99,9 @@ def test_a_killed_observer_puts_the_valve_at_zero_by_the_stale_rule(
         procs: Processes, ros_env: dict[str, str], tmp_path: Path) -> None:
     bag, rig_out, proc, rig = controlled_run(procs, ros_env, tmp_path)
     logs = Path(f'{bag}.logs')
+    pid = node_pid(logs, 'observer')
     t_cause = time.monotonic_ns()
-    os.kill(node_pid(logs, 'observer'), signal.SIGKILL)
+    os.kill(pid, signal.SIGKILL)
     rc = proc.wait(timeout=90)
     Processes.stop(rig)
     assert rc == 1, procs.output('launch')
