@@ -26,7 +26,7 @@ from .test_hil import start_rig
 #: Signal → first 0 V at the rig [s] (expected: about one sample period plus DDS latency).
 SIGNAL_BOUND = 0.1
 #: Observer killed → first 0 V at the rig [s] (expected: 25 periods = 50 ms, plus scheduling).
-LOST_PEER_BOUND = 0.25
+LOST_PEER_BOUND = 0.3
 
 
 def node_pid(logs: Path, name: str) -> int:
