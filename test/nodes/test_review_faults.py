@@ -142,3 +142,40 @@ def test_a_signal_to_the_trajectory_is_not_reported_as_a_complete_run(
     assert rc != 0 or 'run complete' not in text, \
         (f'a run whose trajectory was stopped by SIGINT was reported complete (exit {rc}); '
          f'{zeros} of {len(u)} samples got 0 V')
+
+
+def test_a_hangup_of_the_launch_script_stops_every_node_and_finalises_the_bag(
+        procs: Processes, ros_env: dict[str, str], tmp_path: Path) -> None:
+    """SIGHUP to barrel_launch (the terminal or the SSH session to the rig PC closes).
+
+    The script traps INT and TERM only: bash dies of the hangup, and the nodes, each in a
+    session of its own (setsid), never get it. They run on unsupervised (in HIL the controller
+    keeps commanding the real rig until the trajectory ends), the domain lock is released, and
+    the controller, observer and recorder never exit: the bag stays unfinalised.
+    """
+    import time  # noqa: PLC0415
+
+    bag = tmp_path / 'bag'
+    proc = launch(procs, '--domain', ros_env['ROS_DOMAIN_ID'], '--trajectory', 'ptp',
+                  '--duration', '4', '--bag', str(bag), '--no-summary')
+    plant_log = Path(f'{bag}.logs') / 'plant.log'
+    wait_for(lambda: proc.poll() is not None or (
+        plant_log.is_file() and 'sample 0' in plant_log.read_text()), 90, 'sample 0')
+    time.sleep(1.0)
+    os.kill(proc.pid, signal.SIGHUP)
+    proc.wait(timeout=30)
+    deadline = time.monotonic() + 30.0  # 3 s of run left, then 20 s for every stop
+    try:
+        while time.monotonic() < deadline and processes_mentioning(str(bag)):
+            time.sleep(0.2)
+        left = processes_mentioning(str(bag))
+        names = sorted(Path(f'/proc/{p}/cmdline').read_bytes().split(b'\0')[1]
+                       .decode(errors='replace').rsplit('/', 1)[-1] for p in left)
+        assert not left, f'nodes still running 30 s after the launch script hung up: {names}'
+        assert (bag / 'metadata.yaml').is_file(), 'the bag was not finalised'
+    finally:
+        for p in processes_mentioning(str(bag)):  # the orphans this test started
+            os.kill(p, signal.SIGINT)
+        time.sleep(3.0)
+        for p in processes_mentioning(str(bag)):
+            os.kill(p, signal.SIGKILL)
