@@ -1,0 +1,63 @@
+"""Unit-level failing tests of the review of issue 9 (fast; the node-level ones are in
+``test_review_faults.py``)."""
+
+from __future__ import annotations
+
+import math
+
+from barrel_ros.core.control.observer import Estimate
+from barrel_ros.core.control.presets import load_preset
+from barrel_ros.core.control.safety import CommandGate, SampleLimits, StreamGuard
+from barrel_ros.core.control.trajectory import Reference
+from barrel_ros.core.loop import nominal_plant
+from barrel_ros.core.rig.params import load_rig_parameters
+from barrel_ros.nodes.runtime import SampleSlots
+
+_REF, _EST = 0, 1
+
+
+def test_far_ahead_messages_that_never_complete_do_not_evict_the_live_stream() -> None:
+    """The controller's join table: 64 stray references far ahead, then the live stream.
+
+    ``SampleSlots.put`` drops the *lowest* index when the table is full, so the strays (never
+    completed, never closed) stay for good and every live reference is evicted before its
+    estimate arrives: no sample finds its reference any more.
+    """
+    slots = SampleSlots(3, 64)
+    published = -1
+    joined = 0
+    for k in range(2000):
+        if published - k < 10:  # the trajectory: 20 ahead, refilled when < 10 remain
+            for i in range(max(published + 1, k), k + 21):
+                slots.put(i, _REF, 'ref')
+            published = k + 20
+        if k == 500:
+            for i in range(64):
+                slots.put(1_000_000 + i, _REF, 'stray')
+        entry = slots.put(k, _EST, 'est')
+        assert entry is not None
+        if k > 600 and entry[_REF] is not None:
+            joined += 1
+        slots.close(k)
+    assert joined == 2000 - 601, f'only {joined} of {2000 - 601} samples found their reference'
+
+
+def test_a_finite_but_impossible_estimate_is_refused_or_leaves_the_law_finite() -> None:
+    """One estimate ξ̂1 = 1e307 rad (finite) with a plausible measured sample, as the
+    controller node applies the gate and the SMC: the gate lets it through (it checks only
+    finiteness of ξ̂), the SMC returns u = NaN and keeps an integral of 2e304 rad·s, and every
+    later sample is at −10 V."""
+    rig = load_rig_parameters(None)
+    law = load_preset('tuned', plant=nominal_plant(rig)).make_smc()
+    gate = CommandGate(StreamGuard(25, 0.002, SampleLimits.for_rig(rig)), 5)
+    ref = Reference(0.35, 0.0, 0.0, 0.0)
+    us = []
+    for k in range(40):
+        xi1 = 1e307 if k == 10 else 0.35
+        if gate.sample(k, k * 0.002, 0.35, 1e6, 4e6, xi1, 0.0, 0.0, 0.0):
+            us.append(law.update(ref, Estimate(xi1, 0.0, 0.0, 0.0, 0.0, False), 1e6, 4e6).u)
+        else:
+            us.append(0.0)
+    assert all(math.isfinite(u) for u in us), us
+    assert math.isfinite(law.integral) and abs(law.integral) < 1.0, law.integral
+    assert sum(1 for u in us if abs(u) >= 10.0) <= 1, us
