@@ -42,6 +42,8 @@
       max_rate: 2.0
       # Pressure readings above full scale by more than this fraction are impossible [0, 1]
       pressure_margin: 0.05
+      # Largest possible |ξ̂3| and |d̂| of an estimate [1, 1e6] rad/s^2
+      max_acceleration: 1000.0
 
 plant:
   ros__parameters:

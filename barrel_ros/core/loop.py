@@ -137,8 +137,18 @@ class RunConfig:
 
     @classmethod
     def from_json(cls, text: str) -> RunConfig:
-        """Parse what :meth:`to_json` wrote (unknown keys are ignored)."""
-        data = json.loads(text)
+        """Parse what :meth:`to_json` wrote (unknown keys are ignored).
+
+        Raises:
+            ValueError: If the text is not a JSON object (also for nesting too deep to parse).
+        """
+        try:
+            data = json.loads(text)
+        except RecursionError as err:
+            raise ValueError('the run configuration is nested too deeply to be one') from err
+        if not isinstance(data, dict):
+            msg = f'the run configuration is a JSON {type(data).__name__}, not an object'
+            raise ValueError(msg)
         names = {f.name for f in dataclasses.fields(cls)}
         return cls(**{k: v for k, v in data.items() if k in names})
 

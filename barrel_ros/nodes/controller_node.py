@@ -114,6 +114,7 @@ class ControllerNode(runtime.SuiteNode):
         self.law: SlidingModeController | PivfController = (
             preset.make_smc() if c.controller == 'smc' else preset.make_pivf())
         self.smc = isinstance(self.law, SlidingModeController)
+        self._u_max = self.law.params.u_max
         self.lockstep = c.mode == 'lockstep'
         self.gate = CommandGate(StreamGuard(s.stale_periods, c.sample_period,
                                             SampleLimits.for_rig(c.rig, s)),
@@ -191,6 +192,9 @@ class ControllerNode(runtime.SuiteNode):
             elif k in slots.conflicted:
                 self.diag.set(WARN, f'two messages for sample {k} on {topic} (a second '
                                     'writer?): 0 V for it')
+            elif k >= 0 and slot == _EST:
+                self.diag.set(WARN, f'an estimate for sample {k} arrived after the sample was '
+                                    'handled (a second observer?): dropped')
             return
         self.running = True
         est = entry[_EST]
@@ -246,7 +250,7 @@ class ControllerNode(runtime.SuiteNode):
         event = gate.event
         if event == Gate.FAULT:
             self.law.reset()
-            self.diag.set(ERROR, gate.message)
+            self.diag.fault(gate.message)
         elif event == Gate.RECOVERED:
             self.law.reset()
             self.diag.set(OK, gate.message)
@@ -270,7 +274,7 @@ class ControllerNode(runtime.SuiteNode):
             return
         if self.gate.event == Gate.FAULT:
             self.law.reset()
-            self.diag.set(ERROR, self.gate.message)
+            self.diag.fault(self.gate.message)
         self.deadline = now + self.common.sample_period
         if self.gate.faulted:
             self._command(0.0)
@@ -278,7 +282,13 @@ class ControllerNode(runtime.SuiteNode):
 
     # ------------------------------------------------------------------ outputs
     def _command(self, u: float) -> bool:
-        """Publish valve command ``u`` [V] unless the fail-safe stop happened (then False)."""
+        """Publish valve command ``u`` [V] unless the fail-safe stop happened (then False).
+
+        A command that is not a finite number within ±u_max is never published: 0 V instead.
+        """
+        if not (math.isfinite(u) and abs(u) <= self._u_max):
+            self.diag.set(ERROR, f'refused to publish a valve command of {u!r} V: 0 V')
+            u = 0.0
         with self._cmd_lock:
             if self.stopped:
                 return False

@@ -159,8 +159,8 @@ class ObserverNode(runtime.SuiteNode):
             self.observer.reset()
             reason = ('two different messages for it on one topic (a second writer?)'
                       if conflict else self.guard.reason)
-            self.diag.set(ERROR, f'sample {k}: {reason}: NaN estimate; '
-                                 're-initialising on the next valid sample')
+            self.diag.fault(f'sample {k}: {reason}: NaN estimate; re-initialising on the next '
+                            'valid sample')
             self.pub.publish(self._est.encode(enc.stamp_ns, enc.frame_id,
                                               (nan, nan, nan, nan, y, p1, p2)))
             return

@@ -210,7 +210,7 @@ class PlantNode(runtime.SuiteNode):
             cfg = RunConfig.from_json(msg.data)
             cfg.validate()
             start = make_trajectory(cfg.trajectory, cfg.trajectory_params)
-        except (ValueError, TypeError) as err:
+        except (ValueError, TypeError, KeyError) as err:
             self.finish(runtime.EXIT_CONFIG, f'invalid /barrel/run_config: {err}')
             return
         if self.common.run_id and cfg.run_id != self.common.run_id:

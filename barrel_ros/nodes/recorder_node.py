@@ -193,8 +193,12 @@ class RecorderNode(runtime.SuiteNode):
         if not self.run_id:
             return
         try:
-            other = str(json.loads(deserialize_message(data, String).data).get('run_id', ''))
-        except (ValueError, TypeError, AttributeError) as err:
+            # (not RunConfig.from_json: importing the loop costs the recorder 2 s of start-up)
+            config = json.loads(deserialize_message(data, String).data)
+            if not isinstance(config, dict):
+                raise TypeError(f'a JSON {type(config).__name__}, not an object')
+            other = str(config.get('run_id', ''))
+        except (ValueError, TypeError, RecursionError) as err:
             other = f'unreadable ({err})'
         if other != self.run_id and self.exit_code is None:
             reason = (f'a run configuration of another run ({other!r}, not {self.run_id!r}) is '

@@ -75,8 +75,15 @@ LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR', STALE: 'STALE'}
 
 #: The sample-triggered nodes and the plant's startup handshake depend on these names.
 HARDWARE_ID = 'barrel_ros'
+#: Shortest interval between two fault reports published at the same ERROR level [s].
+FAULT_REPORT_PERIOD = 0.05
 #: How often every node looks for a second node of the suite's names on its domain [s].
 GRAPH_CHECK_PERIOD = 0.5
+#: Topics of the control path written by one suite node only: a second writer on any of them
+#: (a second observer, trajectory or controller, a stray publisher) stops the run. The sensor
+#: topics are not among them: the rig's driver is not ours, and its faults are the guards' job.
+EXCLUSIVE_TOPICS = (contract.ESTIMATE, contract.REFERENCE, contract.VALVE_COMMAND,
+                    contract.CONTROLLER_STATE)
 
 
 class StartupError(Exception):
@@ -344,6 +351,7 @@ class Diagnostics:
         self.level = OK
         self.message = 'starting'
         self.values: dict[str, str] = {}
+        self._last_fault = -math.inf
         #: Start-up link status ('yes' or what is pending), published as the ``ready`` value.
         self.ready = ''
         #: Called before each publication to refresh :attr:`values` (counters).
@@ -366,6 +374,25 @@ class Diagnostics:
         self.message = message
         if changed or publish_now:
             self.publish()
+
+    def fault(self, message: str) -> None:
+        """A new fault (ERROR): seen at once even if the level is ERROR already.
+
+        A fault that follows another while still at ERROR (a NaN sample during a recovery)
+        would otherwise only change the message until the next periodic publication; its line
+        is logged and published at once, at most every :data:`FAULT_REPORT_PERIOD` seconds
+        (a sustained fault, every sample, must not flood /diagnostics and the log).
+        """
+        if self.level >= ERROR and message != self.message:
+            now = time.monotonic()
+            self.message = message
+            if now - self._last_fault >= FAULT_REPORT_PERIOD:
+                self._last_fault = now
+                self._node.get_logger().error(f'ERROR: {message}')
+                self.publish()
+            return
+        self._last_fault = time.monotonic()
+        self.set(ERROR, message)
 
     def publish(self) -> None:
         """Publish the current status."""
@@ -462,7 +489,6 @@ class SuiteNode(Node):
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._ready_timer = self.create_timer(0.1, self._report_ready, clock=steady)
-        self._graph_timer = self.create_timer(GRAPH_CHECK_PERIOD, self.check_graph, clock=steady)
 
     def domain_id(self) -> int:
         """The ROS domain this node is on."""
@@ -475,6 +501,17 @@ class SuiteNode(Node):
         node with its own name, or with the name of one of ``suite_nodes``, fails safe and
         stops with an error naming the domain.
         """
+        for topic in EXCLUSIVE_TOPICS:
+            writers = self.count_publishers(topic.name)
+            if writers > 1 and self.exit_code is None:
+                reason = (f'{writers} writers on {topic.name} on ROS_DOMAIN_ID '
+                          f'{self.domain_id()} (one {topic.publisher} only): a second '
+                          f'{topic.publisher} or a stray publisher would mix its messages into '
+                          'this run; stop it or use another domain')
+                self.fail_safe(reason)
+                self._diag.set(ERROR, reason)
+                self.finish(EXIT_FAILURE, reason)
+                return
         watched = self.suite_nodes | {self.get_name()}
         counts: dict[str, int] = {}
         for name, _ns in self.get_node_names_and_namespaces():
@@ -627,7 +664,7 @@ def take_all(sub: Subscription) -> list[tuple[bytes, dict[str, Any]]]:
 
 
 class StopSignals:
-    """SIGINT/SIGTERM, acted on by a thread of their own so the reaction does not wait for the loop.
+    """SIGINT/SIGTERM/SIGHUP, acted on by a thread of their own, not after the loop's slice.
 
     Python runs its signal handlers only between bytecodes of the main thread, which can be
     blocked in the executor's C++ wait for a whole spin slice. So the C-level handler's wake-up
@@ -638,12 +675,18 @@ class StopSignals:
     records the signal, in case the thread has not.
     """
 
+    #: The signals that stop a node (SIGHUP: the terminal or the launch script went away).
+    SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
     def __init__(self) -> None:
         self.received: list[str] = []
         self.node: SuiteNode | None = None
+        #: The parent process at start-up: if it goes away (the launch script was killed) the
+        #: node is orphaned, and stops failing safe rather than run unsupervised.
+        self.parent = os.getppid()
         read_fd, write_fd = os.pipe()
         os.set_blocking(write_fd, False)
-        for signum in (signal.SIGINT, signal.SIGTERM):
+        for signum in self.SIGNALS:
             signal.signal(signum, self._handler)
         signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
         self._thread = threading.Thread(target=self._wait, args=(read_fd,),
@@ -660,7 +703,7 @@ class StopSignals:
             if not data:
                 return
             for signum in data:
-                if signum in (signal.SIGINT, signal.SIGTERM):
+                if signum in self.SIGNALS:
                     self._act(signal.Signals(signum).name)
 
     def _act(self, name: str) -> None:
@@ -669,6 +712,14 @@ class StopSignals:
         if node is not None:
             node.on_stop_signal(self.received[0])
             node.wake_loop()
+
+    def exit_status(self) -> int:
+        """128 + the first signal's number (130 SIGINT, 143 SIGTERM, 129 SIGHUP), as shells do."""
+        name = self.received[0] if self.received else ''
+        try:
+            return 128 + int(signal.Signals[name])
+        except KeyError:
+            return EXIT_FAILURE  # an external shutdown, or the parent went away
 
     def __bool__(self) -> bool:
         return bool(self.received)
@@ -757,9 +808,22 @@ def run(factory: Callable[[], SuiteNode], *, usage: str, argv: Sequence[str] | N
 
 def _spin(executor: Any, node: SuiteNode, stop: StopSignals, poll: float) -> None:
     """The loop: spin slices until the node finishes or a stop is asked; failures finish it."""
+    parent = stop.parent
+    # the graph check runs between slices, not on an rclpy timer (one wake-up less per check)
+    next_graph = time.monotonic() + GRAPH_CHECK_PERIOD
     try:
         while not stop and node.exit_code is None and ok():
             spin_slice(executor, node, poll)
+            now = time.monotonic()
+            if now >= next_graph and hasattr(node, '_diag'):
+                next_graph = now + GRAPH_CHECK_PERIOD
+                node.check_graph()
+            if parent != 1 and os.getppid() != parent:
+                reason = (f'the parent process {parent} (the launch script?) went away: '
+                          'stopping rather than running unsupervised')
+                node.get_logger().error(reason)
+                stop.received.append('orphaned')
+                node.fail_safe(reason)
     except RunError as err:
         node.fail_safe(str(err))
         node.finish(EXIT_FAILURE, str(err))
@@ -798,7 +862,12 @@ def _shut_down(node: SuiteNode, executor: Any, stop: StopSignals) -> int:
             failed = failed or f'{what} failed: {type(err).__name__}: {err}'
             print(f'error: {node.get_name()}: {what} failed: {type(err).__name__}: {err}',
                   file=sys.stderr)
-    code = node.exit_code if node.exit_code is not None else EXIT_OK
+    if node.exit_code is not None:
+        code = node.exit_code
+    elif stop:
+        code = stop.exit_status()  # stopped from outside: never a completed run
+    else:
+        code = EXIT_OK
     if failed and code == EXIT_OK:
         code = EXIT_FAILURE
     if node.exit_reason and code == EXIT_OK:
@@ -1005,7 +1074,10 @@ class SampleSlots:
         entry = self.pending.get(k)
         if entry is None:
             if len(self.pending) >= self.buffer:
-                del self.pending[min(self.pending)]
+                # the entry farthest from the live stream goes: stray samples far ahead that
+                # never complete must not push out the samples being joined
+                done = self.done
+                del self.pending[max(self.pending, key=lambda i: abs(i - done))]
             entry = self.pending[k] = [None] * self.width
         elif entry[slot] is not None:
             self.conflicts += 1

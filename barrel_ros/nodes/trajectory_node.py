@@ -121,6 +121,7 @@ class TrajectoryNode(runtime.SuiteNode):
         self.settings = TrajectorySettings(**runtime.declare_section(self, TrajectorySettings))
         guard = GuardParams(**runtime.declare_section(self, GuardParams, 'safety'))
         self.max_jump = guard.stale_periods
+        self.confirm = guard.recovery_samples
         self.sample_limits = SampleLimits.for_rig(c.rig, guard)
         self.lockstep = c.mode == 'lockstep'
         if not self.lockstep and self.settings.poll_period >= self.settings.preview // 2 * self.ts:
@@ -139,7 +140,8 @@ class TrajectoryNode(runtime.SuiteNode):
         self.skipped = 0
         self.out_of_sequence = 0
         self.rebased = 0
-        self._jump: int | None = None  # an out-of-sequence index, taken if the next follows it
+        # an out-of-sequence index and how many samples have followed it so far
+        self._jump: tuple[int, int] | None = None
         self._ref = wire.NamedVectorEncoder(contract.REFERENCE.field_names)
         self.pub_ref = self.create_publisher(
             JointState, contract.REFERENCE.name,
@@ -228,31 +230,44 @@ class TrajectoryNode(runtime.SuiteNode):
         """Whether sample ``k`` continues the stream (else it is counted and held back).
 
         An index more than ``safety.stale_periods`` ahead of the latest, or behind it by more
-        than that, is held back; it is taken when the next sample follows it. Behind: the
-        timeline is re-based to continue where it was (a rig that restarted its count).
+        than that, is held back; it is taken once ``safety.recovery_samples`` samples have
+        followed it one by one (a stream that really jumped). Behind: the timeline is re-based
+        to continue where it was (a rig that restarted its count). Ahead past the run's last
+        sample: the run fails (its timeline is lost), it is never reported complete.
         """
         last = self.last_index
         if last - self.max_jump <= k <= last + self.max_jump:
             self._jump = None
             return True
-        if self._jump is not None and k == self._jump + 1:
-            self._jump = None
-            if k < last:
-                elapsed = last - self.first_index + 1
-                self.first_index = k - elapsed
-                self.published = k - 1
-                self.rebased += 1
-                self.last_index = k - 1
-                self.diag.set(WARN, f'the encoder index went back from {last} to {k}: the '
-                                    'timeline continues from where it was')
-            else:
-                self.diag.set(WARN, f'the encoder index jumped from {last} to {k}: '
-                                    f'{k - last - 1} samples lost')
+        jump = self._jump
+        if jump is not None and k == jump[0] + jump[1]:
+            self._jump = jump = (jump[0], jump[1] + 1)
+        else:
+            self._jump = jump = (k, 1)
+            self.out_of_sequence += 1
+            self.diag.set(WARN, f'encoder sample {k} is out of sequence (latest {last}): '
+                                'held back')
+        if jump[1] <= self.confirm:
+            return False
+        self._jump = None
+        if k < last:
+            elapsed = last - self.first_index + 1
+            self.first_index = k - elapsed
+            self.published = k - 1
+            self.rebased += 1
+            self.last_index = k - 1
+            self.diag.set(WARN, f'the encoder index went back from {last} to {k}: the '
+                                'timeline continues from where it was')
             return True
-        self._jump = k
-        self.out_of_sequence += 1
-        self.diag.set(WARN, f'encoder sample {k} is out of sequence (latest {last}): held back')
-        return False
+        if k - self.first_index + 1 > self.samples:
+            self.finish(runtime.EXIT_FAILURE,
+                        f'the encoder index jumped from {last} to {k}, past the run\'s last '
+                        f'sample {self.first_index + self.samples - 1}: the run\'s timeline is '
+                        'lost; this is not a completed run')
+            return False
+        self.diag.set(WARN, f'the encoder index jumped from {last} to {k}: '
+                            f'{k - last - 1} samples lost')
+        return True
 
     def _start(self, k: int, angle: float) -> None:
         """Build the trajectory from the first sample's angle, checked before it is published.

@@ -46,6 +46,8 @@ def main() -> int:
     parser.add_argument('--pause-len', type=int, default=0)
     parser.add_argument('--nan-at', type=int, default=-1)
     parser.add_argument('--nan-len', type=int, default=0)
+    parser.add_argument('--progress', type=Path, default=None,
+                        help='write the count of non-zero commands here every 100 ticks')
     args = parser.parse_args()
     stop: list[int] = []
     signal.signal(signal.SIGINT, lambda s, f: stop.append(s))
@@ -84,6 +86,9 @@ def main() -> int:
 
     def on_tick() -> None:
         k = tick[0]
+        if args.progress is not None and k % 100 == 0:
+            nonzero = sum(1 for _, u in commands if u != 0.0)
+            args.progress.write_text(str(nonzero), encoding='utf-8')
         if k > 0:
             state['m'] = rig.step(held[0])
         meas = state['m']

@@ -59,8 +59,12 @@ def main() -> int:
     node = Node('stray_topics')
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
     listen = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-    pub_est = node.create_publisher(JointState, '/barrel/estimate', qos)
-    pub_ref = node.create_publisher(JointState, '/barrel/reference', qos)
+    # only the writers its faults need: a writer on a control-path topic stops the run at once
+    kinds = {kind for kind, _, _ in faults}
+    pub_est = node.create_publisher(JointState, '/barrel/estimate', qos) \
+        if 'estimate' in kinds else None
+    pub_ref = node.create_publisher(JointState, '/barrel/reference', qos) \
+        if 'refs' in kinds else None
     pub_enc = node.create_publisher(JointState, '/barrel/encoder', qos)
     pub_pa = node.create_publisher(FluidPressure, '/barrel/pressure_a', qos)
     pub_pb = node.create_publisher(FluidPressure, '/barrel/pressure_b', qos)
@@ -91,9 +95,11 @@ def main() -> int:
                 float(value), 0.0, 0.0, 0.0, angle, HOLD_PA - ATM, HOLD_PB - ATM])
             msg.header.stamp = stamp
             msg.header.frame_id = str(target)
+            assert pub_est is not None
             pub_est.publish(msg)
         elif kind == 'refs':
             target = FAR
+            assert pub_ref is not None
             for i in range(int(value)):
                 msg = JointState(name=REF_NAMES, position=[angle, 0.0, 0.0, 0.0])
                 msg.header.stamp = stamp
@@ -113,9 +119,8 @@ def main() -> int:
         latest['enc'] = msg
         k = int(msg.header.frame_id)
         # faults only once the suite's readers have matched our writers
-        matched = (pub_est.get_subscription_count() >= 2
-                   and pub_ref.get_subscription_count() >= 2
-                   and min(p.get_subscription_count() for p in (pub_enc, pub_pa, pub_pb)) >= 2)
+        pubs = [p for p in (pub_est, pub_ref, pub_enc, pub_pa, pub_pb) if p is not None]
+        matched = min(p.get_subscription_count() for p in pubs) >= 2
         while matched and faults and k >= faults[0][1]:
             kind, _, value = faults.pop(0)
             inject(kind, k, value)

@@ -29,7 +29,7 @@ def test_node_executable_resolves_starts_and_stops_cleanly(
     wait_for(lambda: proc.poll() is not None or f'[{name}]: started' in procs.output(name), 60,
              f'{name} to start')
     assert proc.poll() is None, procs.output(name)
-    assert Processes.stop(proc, signal.SIGINT) == 0, procs.output(name)
+    assert Processes.stop(proc, signal.SIGINT) == 130, procs.output(name)  # 128 + SIGINT
     if name == 'recorder':
         assert (tmp_path / 'bag' / 'metadata.yaml').is_file()
 

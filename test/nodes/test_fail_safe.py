@@ -58,13 +58,14 @@ def controlled_run(procs: Processes, ros_env: dict[str, str], tmp_path: Path
     wait_for(lambda: 'waiting up to' in procs.output('launch') or proc.poll() is not None, 60,
              'the launch script to wait for the rig')
     rig_out = tmp_path / 'rig.json'
-    rig = start_rig(procs, rig_out)
-    # control runs once the rig was seen and the trajectory node is up (checked below)
-    traj_log = Path(f'{bag}.logs') / 'trajectory.log'
-    wait_for(lambda: proc.poll() is not None or (
-        traj_log.is_file() and '[trajectory]: started' in traj_log.read_text()),
-        90, 'the trajectory node to start')
-    time.sleep(2.5)
+    progress = tmp_path / 'rig.progress'
+    rig = start_rig(procs, rig_out, '--progress', str(progress))
+
+    def controlling() -> bool:  # the rig has received a good number of non-zero commands
+        text = progress.read_text() if progress.is_file() else ''
+        return proc.poll() is not None or (text.isdigit() and int(text) >= 300)
+
+    wait_for(controlling, 120, 'the controller to command the rig')
     assert proc.poll() is None, procs.output('launch')
     return bag, rig_out, proc, rig
 

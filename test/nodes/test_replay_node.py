@@ -115,7 +115,7 @@ def test_replaying_a_reference_bag_into_the_real_nodes_reproduces_its_commands(
                         'wait_for_nodes:=[observer, controller, recorder]')
     assert replay.wait(timeout=120) == 0, procs.output('replay')
     for name in ('controller', 'observer', 'recorder'):
-        assert procs.stop(nodes[name]) == 0, procs.output(name)
+        assert procs.stop(nodes[name]) == 130, procs.output(name)  # stopped by SIGINT
     recorded, rerun = read_bag(reference), read_bag(tmp_path / 'rerun')
     for topic in (contract.ESTIMATE, contract.CONTROLLER_STATE, contract.VALVE_COMMAND):
         a, b = recorded[topic.name].values, rerun[topic.name].values

@@ -131,7 +131,7 @@ def test_plant_never_integrates_nan_clamps_out_of_range_and_watchdog_holds_zero(
                        'watchdog_timeout:=0.05', 'suite_nodes:=[plant,recorder]')
     assert plant.wait(timeout=120) == 0, procs.output('plant')
     assert cmd.wait(timeout=60) == 0, procs.output('commander')
-    assert Processes.stop(rec) == 0
+    assert Processes.stop(rec) == 130  # stopped by SIGINT: 128 + 2
     ros = read_bag(bag)
     applied = ros[contract.GROUND_TRUTH.name].column('u_applied')
     assert np.all(np.isfinite(applied))

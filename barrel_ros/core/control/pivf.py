@@ -94,6 +94,10 @@ class PivfController:
             raise SignalError(msg)
         trial = self._integral + self.sample_time * e
         u = p.kp * e + p.ki * trial + ff
+        if not (math.isfinite(u) and math.isfinite(trial)):
+            msg = (f'PIVF output is not finite (u={u}) for e={e:.3g}: an impossible reference '
+                   'or angle; the integral is kept')
+            raise SignalError(msg)
         if (u > p.u_max and e > 0.0) or (u < -p.u_max and e < 0.0):
             u = p.kp * e + p.ki * self._integral + ff
         else:

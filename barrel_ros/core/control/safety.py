@@ -61,6 +61,8 @@ class GuardParams:
             samples (plus two encoder counts) is impossible [rad/s].
         pressure_margin: Margin above the pressure transducers' full scale, as a fraction of
             full scale, within which a reading is still possible [1].
+        max_acceleration: Largest possible magnitude of an estimate's ξ̂3 and d̂ [rad/s²]; an
+            estimate's ξ̂1 must be a possible angle and |ξ̂2| at most 1.5 ``max_rate``.
     """
 
     stale_periods: int = spec(25, 'samples', (2, 10000), 'designed',
@@ -82,6 +84,9 @@ class GuardParams:
     pressure_margin: float = spec(0.05, '1', (0.0, 1.0), 'designed',
                                   'Readings above the transducer full scale by more than this '
                                   'fraction of full scale are impossible')
+    max_acceleration: float = spec(1000.0, 'rad/s^2', (1.0, 1e6), 'designed',
+                                   'Largest possible |ξ̂3| and |d̂| of an estimate (full '
+                                   'pressure on the cylinder gives about 30 rad/s²)')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,6 +100,8 @@ class SampleLimits:
         step_slack: Added to every step bound: two encoder counts [rad].
         min_pressure: Lowest possible port pressure, 0 Pa absolute [Pa gauge].
         max_pressure: Highest possible port pressure [Pa gauge].
+        max_velocity: Largest possible |ξ̂2| of an estimate [rad/s].
+        max_acceleration: Largest possible |ξ̂3|, |d̂| of an estimate [rad/s²].
     """
 
     min_angle: float
@@ -103,6 +110,8 @@ class SampleLimits:
     step_slack: float
     min_pressure: float
     max_pressure: float
+    max_velocity: float = math.inf
+    max_acceleration: float = math.inf
 
     @classmethod
     def for_rig(cls, rig: RigParameters, guard: GuardParams | None = None) -> SampleLimits:
@@ -114,7 +123,8 @@ class SampleLimits:
                    max_angle=rig.linkage.angle_max + g.angle_margin,
                    max_step=g.max_rate * s.sample_period, step_slack=2.0 * quantum,
                    min_pressure=-rig.oil.atmospheric,
-                   max_pressure=s.pressure_range * (1.0 + g.pressure_margin))
+                   max_pressure=s.pressure_range * (1.0 + g.pressure_margin),
+                   max_velocity=1.5 * g.max_rate, max_acceleration=g.max_acceleration)
 
     def check(self, angle: float, p1: float, p2: float) -> str:
         """``''`` if the sample is possible, else why not (one clause, degrees and MPa)."""
@@ -127,6 +137,20 @@ class SampleLimits:
             if not self.min_pressure <= p <= self.max_pressure:
                 return (f'impossible pressure {name} = {_mpa(p)} MPa gauge (possible: '
                         f'{self.min_pressure / 1e6:.3f}…{self.max_pressure / 1e6:.3f} MPa)')
+        return ''
+
+    def check_estimate(self, position: float, velocity: float, acceleration: float,
+                       disturbance: float) -> str:
+        """``''`` if an estimate (ξ̂1, ξ̂2, ξ̂3, d̂) is possible, else why not."""
+        values = (position, velocity, acceleration, disturbance)
+        if not all(math.isfinite(v) for v in values):
+            return f'non-finite estimate {values}'
+        if not self.min_angle <= position <= self.max_angle:
+            return f'impossible estimate: ξ̂1 = {_deg(position)}°'
+        if abs(velocity) > self.max_velocity:
+            return f'impossible estimate: ξ̂2 = {velocity:.4g} rad/s'
+        if abs(acceleration) > self.max_acceleration or abs(disturbance) > self.max_acceleration:
+            return f'impossible estimate: ξ̂3 = {acceleration:.4g}, d̂ = {disturbance:.4g} rad/s²'
         return ''
 
     def step_bound(self, samples: int) -> float:
@@ -189,7 +213,8 @@ class StreamGuard:
             angle: Encoder angle [rad].
             p1: Port A gauge pressure [Pa].
             p2: Port B gauge pressure [Pa].
-            extra: Further values that must be finite (the estimate, for the controller).
+            extra: The estimate (ξ̂1, ξ̂2, ξ̂3, d̂), for the controller: it must be possible
+                (:meth:`SampleLimits.check_estimate`); other values must be finite.
 
         Returns:
             :attr:`Verdict.INVALID` for an impossible sample (the stream is then broken),
@@ -238,6 +263,8 @@ class StreamGuard:
                 if abs(step) > lim.step_bound(samples):
                     return (f'impossible angle step of {_deg(step)}° in {samples} sample(s) '
                             f'(the rig moves at most {_deg(lim.step_bound(samples))}°)')
+        if lim is not None and len(extra) == 4:
+            return lim.check_estimate(*extra)
         for v in extra:
             if not math.isfinite(v):
                 return f'non-finite estimate {extra}'

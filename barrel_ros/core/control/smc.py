@@ -179,7 +179,8 @@ class SlidingModeController:
             The saturated command, the sliding variable and the saturation flag.
 
         Raises:
-            SignalError: If an input is NaN or infinite.
+            SignalError: If an input is NaN or infinite, or the command would not be finite
+                (then nothing is stored).
         """
         e = est.position - ref.position
         ed = est.velocity - ref.velocity
@@ -193,6 +194,10 @@ class SlidingModeController:
             raise SignalError(msg)
         trial = self._integral + self.sample_time * e
         u, s = self._law(e, ed, edd, trial, ff)
+        if not (math.isfinite(u) and math.isfinite(s) and math.isfinite(trial)):
+            msg = (f'SMC output is not finite (u={u}, s={s}) for e={e:.3g}, ė={ed:.3g}, '
+                   f'ë={edd:.3g}: an impossible estimate or reference; the integral is kept')
+            raise SignalError(msg)
         umax = p.u_max
         # ∂u/∂I ≤ 0, so the integral step T·e moves u by the sign of −e.
         if (u > umax and e < 0.0) or (u < -umax and e > 0.0):

@@ -1,5 +1,5 @@
-"""Unit-level failing tests of the review of issue 9 (fast; the node-level ones are in
-``test_review_faults.py``)."""
+"""The controller's join table and command gate against stray messages (fast; the node-level
+tests are in ``test_stray_writers.py``)."""
 
 from __future__ import annotations
 
@@ -59,5 +59,6 @@ def test_a_finite_but_impossible_estimate_is_refused_or_leaves_the_law_finite() 
         else:
             us.append(0.0)
     assert all(math.isfinite(u) for u in us), us
-    assert math.isfinite(law.integral) and abs(law.integral) < 1.0, law.integral
+    assert math.isfinite(law.integral), law.integral
+    assert abs(law.integral) < 1.0, law.integral
     assert sum(1 for u in us if abs(u) >= 10.0) <= 1, us

@@ -1,7 +1,10 @@
-"""Fault campaign of the review of issue 9: failing tests of what still goes wrong.
+"""Second writers and stray signals against the real suite (from a fault campaign, issue 9).
 
-Each test is one confirmed problem (see the review report). The second writer is
-``stray_topics.py``: a separate process, its own node name, typed rclpy messages.
+The second writer is ``stray_topics.py``: a separate process, its own node name, typed rclpy
+messages. A second writer on a topic of the control path that one suite node writes (the
+estimate, the reference) stops the run, failing safe; on the sensor topics the guards handle
+it. A node stopped by a signal, or a hang-up of the launch script, never passes for a
+completed run, and never leaves nodes running unsupervised.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ SAMPLES = 2000  # --duration 4
 
 @pytest.fixture
 def ros_env() -> dict[str, str]:
-    """The review's own domains (150–230), away from the suite's tests (10–100)."""
+    """Domains 150–230 for these runs: away from the other tests' (10–100) and free_domain's."""
     env = dict(os.environ)
     env['ROS_DOMAIN_ID'] = str(random.randint(150, 230))
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -49,56 +52,38 @@ def stray_run(procs: Processes, ros_env: dict[str, str], tmp_path: Path, *faults
     return rc, text, bag, json.loads(out.read_text())
 
 
-def test_a_stray_estimate_with_a_huge_finite_value_never_reaches_the_valve(
-        procs: Processes, ros_env: dict[str, str], tmp_path: Path) -> None:
-    """A second writer on /barrel/estimate (a second observer): ξ̂1 = 1e307 rad, finite.
-
-    The gate checks the measured sample in the estimate (plausible here) and only the
-    finiteness of ξ̂: the SMC computes NaN (inf − inf) and stores an integral of 2e304 rad·s,
-    so the controller publishes NaN (the plant holds its last command) and then −10 V for the
-    rest of the run, with no fault and exit 0.
-    """
-    rc, text, bag, done = stray_run(procs, ros_env, tmp_path, 'estimate@500=1e307')
-    assert len(done) == 1, done
-    j = int(str(done[0]['target']))
-    u = by_index(read_bag(bag)[contract.CONTROLLER_STATE.name], 'u')
-    after = [u[k] for k in range(j, j + 1000) if k in u]
-    assert after, 'no command after the stray estimate'
-    assert all(math.isfinite(v) for v in after), \
-        f'non-finite valve command(s) published: {[v for v in after if not math.isfinite(v)][:3]}'
-    full = sum(1 for v in after if abs(v) >= 10.0)
-    assert full < 10, f'{full} of {len(after)} samples at full scale after one stray estimate'
+def _commands(bag: Path) -> list[float]:
+    series = read_bag(bag).get(contract.CONTROLLER_STATE.name)
+    return [] if series is None else list(by_index(series, 'u').values())
 
 
-def test_a_burst_of_far_ahead_references_does_not_stop_control(
-        procs: Processes, ros_env: dict[str, str], tmp_path: Path) -> None:
-    """64 references for samples 1 000 000… from a second writer on /barrel/reference.
-
-    They never complete, and the controller's join table (SampleSlots, 64 entries) evicts the
-    *lowest* index when full: from then on every real reference is evicted before its sample
-    arrives, so every sample gets 0 V ("no reference") for the rest of the run, which still
-    ends "run complete" with exit 0.
-    """
-    rc, text, bag, done = stray_run(procs, ros_env, tmp_path, 'refs@500=64')
-    assert len(done) == 1, done
-    at = int(str(done[0]['at']))
-    u = by_index(read_bag(bag)[contract.CONTROLLER_STATE.name], 'u')
-    later = [u[k] for k in range(at + 200, SAMPLES - 50) if k in u]
-    assert later, 'no command after the burst'
-    zeros = sum(1 for v in later if v == 0.0)
-    assert zeros < len(later) // 2, \
-        (f'{zeros} of {len(later)} samples got 0 V after a burst of stray references '
-         f'(launch exit {rc}: {text.splitlines()[-2:]})')
+@pytest.mark.parametrize(('fault', 'topic'), [('estimate@500=1e307', contract.ESTIMATE.name),
+                                              ('refs@500=64', contract.REFERENCE.name)])
+def test_a_second_writer_on_the_estimate_or_reference_stops_the_run_failing_safe(
+        procs: Processes, ros_env: dict[str, str], tmp_path: Path, fault: str,
+        topic: str) -> None:
+    """A second observer (ξ̂1 = 1e307 rad, finite) or a second trajectory (64 references far
+    ahead): the run stops with an error naming the topic, never a full-scale or non-finite
+    command, the bag finalised. (The gate refuses an impossible estimate and the join table
+    keeps the live stream in any case: test_join_and_gate.py.)"""
+    rc, text, bag, _ = stray_run(procs, ros_env, tmp_path, fault)
+    assert rc == 1, text
+    logs = ' '.join((Path(f'{bag}.logs') / f'{n}.log').read_text()
+                    for n in ('plant', 'trajectory', 'observer', 'controller', 'recorder'))
+    assert f'2 writers on {topic}' in logs, text
+    u = _commands(bag)
+    assert all(math.isfinite(v) for v in u), 'a non-finite valve command was published'
+    assert sum(1 for v in u if abs(v) >= 10.0) < 10, 'commands at full scale'
+    assert (bag / 'metadata.yaml').is_file()
 
 
 def test_two_consecutive_far_ahead_samples_neither_end_the_run_nor_stop_control(
         procs: Processes, ros_env: dict[str, str], tmp_path: Path) -> None:
     """A second writer publishes two consecutive, plausible samples 1 000 000 ahead.
 
-    The trajectory takes a far-ahead index once the next sample follows it: the pair moves its
-    timeline past the run's end, it exits 0 "trajectory complete", every later sample gets 0 V
-    ("no reference"), and the launch still reports "run complete" with exit 0 (in HIL the
-    trajectory is the master: the run would end at once as complete).
+    The trajectory takes a far-ahead index only once ``safety.recovery_samples`` samples have
+    followed it, and never past the run's end as a completed run: the pair is held back,
+    control goes on, the run completes its length.
     """
     rc, text, bag, done = stray_run(procs, ros_env, tmp_path, 'pair@500=1000000')
     assert len(done) == 1, done
@@ -110,16 +95,16 @@ def test_two_consecutive_far_ahead_samples_neither_end_the_run_nor_stop_control(
     assert zeros < len(later) // 2, \
         (f'{zeros} of {len(later)} samples got 0 V after two stray samples; trajectory log: '
          f'{[ln for ln in traj.splitlines() if "complete" in ln]}; launch exit {rc}')
+    assert rc == 0, text
+    assert 'run complete (plant finished)' in text
 
 
 def test_a_signal_to_the_trajectory_is_not_reported_as_a_complete_run(
         procs: Processes, ros_env: dict[str, str], tmp_path: Path) -> None:
     """SIGINT to the trajectory node mid-run (a stray Ctrl-C, a supervisor's stop).
 
-    The node exits 0 (stopped by a signal counts as clean), the launch takes the trajectory's
-    exit 0 as "references complete"; the controller commands 0 V for the rest of the run, and
-    the launch reports "run complete (plant finished)", exit 0 (in HIL the trajectory is the
-    master: exit 0, "run complete (trajectory finished)").
+    A node stopped from outside exits 128 + the signal, so the launch reports the run as
+    failed, not as complete (in HIL the trajectory is the master).
     """
     bag = tmp_path / 'bag'
     proc = launch(procs, '--domain', ros_env['ROS_DOMAIN_ID'], '--trajectory', 'ptp',
@@ -148,10 +133,9 @@ def test_a_hangup_of_the_launch_script_stops_every_node_and_finalises_the_bag(
         procs: Processes, ros_env: dict[str, str], tmp_path: Path) -> None:
     """SIGHUP to barrel_launch (the terminal or the SSH session to the rig PC closes).
 
-    The script traps INT and TERM only: bash dies of the hangup, and the nodes, each in a
-    session of its own (setsid), never get it. They run on unsupervised (in HIL the controller
-    keeps commanding the real rig until the trajectory ends), the domain lock is released, and
-    the controller, observer and recorder never exit: the bag stays unfinalised.
+    The script stops every node as on Ctrl-C (the nodes, each in a session of its own, would
+    not get the hang-up; they also stop by themselves, failing safe, if their parent dies):
+    nothing keeps running unsupervised and the bag is finalised.
     """
     import time  # noqa: PLC0415
 
