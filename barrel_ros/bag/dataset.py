@@ -44,7 +44,7 @@ import dataclasses
 import math
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -60,7 +60,9 @@ from barrel_ros.bag.reader import (
     open_bag,
 )
 from barrel_ros.core import contract
-from barrel_ros.core.loop import RunConfig
+
+if TYPE_CHECKING:  # imported where a run configuration is parsed: the loop is heavy (numba)
+    from barrel_ros.core.loop import RunConfig
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -757,6 +759,8 @@ def _config(s: TopicSeries | None, warnings: list[str]) -> tuple[RunConfig | Non
     if s is None or not s.texts:
         warnings.append(f'no {contract.RUN_CONFIG.name}: controller, preset and seed unknown')
         return None, None
+    from barrel_ros.core.loop import RunConfig  # noqa: PLC0415
+
     text = s.texts[-1]
     try:
         return RunConfig.from_json(text), text

@@ -7,13 +7,15 @@ sample index as text (see :mod:`barrel_ros.core.contract`). Pressures become abs
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
 from barrel_ros.core import contract
-from barrel_ros.core.loop import SampleRecord
+
+if TYPE_CHECKING:  # the loop (and its compiled plant) only for the annotation
+    from barrel_ros.core.loop import SampleRecord
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 _T = TYPESTORE.types

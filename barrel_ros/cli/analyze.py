@@ -31,6 +31,7 @@ import numpy as np
 
 from barrel_ros.bag.dataset import RunData, load_run
 from barrel_ros.bag.errors import BagError
+from barrel_ros.cli.arguments import AnalysisArguments, ArgumentParser, fail, field_number
 from barrel_ros.core.analysis.metrics import (
     ASCENDING,
     DESCENDING,
@@ -38,17 +39,19 @@ from barrel_ros.core.analysis.metrics import (
     HOLD_AFTER_DESCENT,
 )
 from barrel_ros.core.analysis.observer_accuracy import SETTLE, ObserverAccuracy, observer_accuracy
-from barrel_ros.core.analysis.report import SINE_BLEND
+from barrel_ros.core.analysis.report import SINE_BLEND, blend_exclusion
 from barrel_ros.core.analysis.segments import RunSegments, SegmentMetrics, run_segments
 from barrel_ros.core.control.trajectory import PtpParams
 from barrel_ros.core.errors import BarrelError
 from barrel_ros.core.rig.balancing import balance_curve
 from barrel_ros.core.rig.params import load_rig_parameters
-from barrel_ros.viz import run as viz
-from barrel_ros.viz.rig import plot_balance_curve
 
 _DEG = 180.0 / math.pi
 TRAJECTORIES = ('ptp', 'sine', 'multisine')
+#: ``--blend``: a trajectory's ``blend_time`` [s].
+BLEND = field_number('--blend', PtpParams, 'blend_time')
+#: ``--settle`` [s].
+SETTLE_ARG = field_number('--settle', AnalysisArguments, 'settle')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -141,11 +144,9 @@ def analyze_run_data(run: RunData, *, trajectory: str | None = None,
     else:
         exclude = float(params.get('blend_time', SINE_BLEND))
     t = run.time[ok]
-    if t[-1] - t[0] <= exclude:
-        warnings.append(f'the run lasts {t[-1] - t[0]:.2f} s, not longer than the '
-                        f'{exclude:.2f} s blend-in of a {kind} run: the whole run is analysed, '
-                        'blend-in included (set --blend to choose)')
-        exclude = 0.0
+    exclude, note = blend_exclusion(t, exclude, kind)
+    if note:
+        warnings.append(f'{note} (set --blend to choose)')
     segments = run_segments(
         t, theta[ok], ref[ok, 0], None if u is None else u[ok], trajectory=kind,
         velocity_ref=ref[ok, 1], exclude_before=exclude,
@@ -319,6 +320,8 @@ def balance_figure(run: RunData | None, rig_params: Path | None, out: Path,
         else:
             notes.append(f'the recorded rig parameter file {run.config.rig_params} is not here: '
                          'balancing curve of the built-in defaults')
+    from barrel_ros.viz.rig import plot_balance_curve  # noqa: PLC0415 (matplotlib: figures only)
+
     params = load_rig_parameters(path)
     curve = balance_curve(params)
     title = (f'Balancing torque ({path or "default rig parameters"}): max |residual| '
@@ -328,6 +331,8 @@ def balance_figure(run: RunData | None, rig_params: Path | None, out: Path,
 
 def html_sections(a: Analysis) -> list[tuple[str, str]]:
     """The report's tables as HTML sections."""
+    from barrel_ros.viz import run as viz  # noqa: PLC0415 (matplotlib: figures only)
+
     run = a.run
     sections = [('Metrics', viz.html_table(_HEADER, metric_rows(a)))]
     if a.observer is not None:
@@ -343,9 +348,9 @@ def html_sections(a: Analysis) -> list[tuple[str, str]]:
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    """Command-line arguments."""
-    parser = argparse.ArgumentParser(prog='analyze', description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    """Command-line arguments (an error: one line naming the option, exit status 2)."""
+    parser = ArgumentParser(prog='analyze', description=__doc__,
+                            formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('bag', type=Path, help='rosbag2 MCAP directory or .mcap file')
     parser.add_argument('--out', type=Path,
                         help='output directory (default: out/analysis/<bag name>)')
@@ -356,11 +361,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help='rig parameter YAML for the balancing curve (default: the run\'s)')
     parser.add_argument('--trajectory', choices=TRAJECTORIES,
                         help='trajectory kind if the bag has no run configuration')
-    parser.add_argument('--blend', type=float,
-                        help='blend-in [s]: excluded from sines, labelled blend_in for PTP '
-                        '(default: recorded, else 4 s sines / 1.5 s PTP)')
-    parser.add_argument('--settle', type=float, default=SETTLE,
-                        help=f'start-up excluded from observer accuracy [s] (default {SETTLE})')
+    parser.add_argument('--blend', type=BLEND,
+                        help='blend-in [s], 0 … 600: excluded from sines, labelled blend_in for '
+                        'PTP (default: recorded, else 4 s sines / 1.5 s PTP)')
+    parser.add_argument('--settle', type=SETTLE_ARG, default=SETTLE,
+                        help=f'start-up excluded from observer accuracy [s], 0 … 86400 '
+                        f'(default {SETTLE})')
     return parser.parse_args(argv)
 
 
@@ -375,6 +381,8 @@ def main(argv: list[str] | None = None) -> int:
         notes = [*run.warnings, *a.warnings]
         figures: dict[str, Path] = {}
         if not args.no_figures:
+            from barrel_ros.viz import run as viz  # noqa: PLC0415 (matplotlib: figures only)
+
             figures = viz.run_figures(run, out)
             figures['balance'] = balance_figure(run, args.rig_params, out, notes)
         doc = analysis_dict(a, figures)
@@ -386,8 +394,10 @@ def main(argv: list[str] | None = None) -> int:
             report = viz.html_report(out / 'report.html', title=run.title(),
                                      sections=html_sections(a), figures=figures, notes=notes)
     except (BarrelError, OSError) as err:
-        print(f'analyze: {err}', file=sys.stderr)
-        return 2
+        return fail('analyze', str(err))
+    except KeyboardInterrupt:
+        fail('analyze', 'interrupted')
+        return 130
     for note in notes:
         print(f'analyze: warning: {note}', file=sys.stderr)
     print(terminal_report(a))

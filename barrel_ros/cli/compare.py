@@ -18,10 +18,10 @@ from pathlib import Path
 from typing import Any
 
 from barrel_ros.bag.dataset import load_run
-from barrel_ros.cli.analyze import TRAJECTORIES, Analysis, analyze_run_data, text_table
+from barrel_ros.cli.analyze import BLEND, TRAJECTORIES, Analysis, analyze_run_data, text_table
+from barrel_ros.cli.arguments import ArgumentParser, fail
 from barrel_ros.core.analysis.comparison import improvement, phrase
 from barrel_ros.core.errors import BarrelError
-from barrel_ros.viz.run import error_overlay
 
 #: (key of Analysis.paper_figures, label, unit, digits, PTP only).
 FIGURES: tuple[tuple[str, str, str, int, bool], ...] = (
@@ -83,16 +83,16 @@ def table_text(doc: dict[str, Any]) -> str:
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    """Command-line arguments."""
-    parser = argparse.ArgumentParser(prog='compare', description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    """Command-line arguments (an error: one line naming the option, exit status 2)."""
+    parser = ArgumentParser(prog='compare', description=__doc__,
+                            formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('bags', type=Path, nargs='+',
                         help='two or more bags; the first is the baseline')
     parser.add_argument('--labels', help='comma-separated column labels (default: controller)')
     parser.add_argument('--out', type=Path, help='output directory (default: out/compare)')
     parser.add_argument('--trajectory', choices=TRAJECTORIES,
                         help='trajectory kind for bags without a run configuration')
-    parser.add_argument('--blend', type=float, help='start-up excluded from sines [s]')
+    parser.add_argument('--blend', type=BLEND, help='start-up excluded from sines [s], 0 … 600')
     return parser.parse_args(argv)
 
 
@@ -100,27 +100,30 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point."""
     args = parse_args(argv)
     if len(args.bags) < 2:
-        print('compare: give at least two bags (the first is the baseline)', file=sys.stderr)
-        return 2
+        return fail('compare', 'give at least two bags (the first is the baseline)')
     try:
         analyses = [analyze_run_data(load_run(b), trajectory=args.trajectory, blend=args.blend)
                     for b in args.bags]
         labels = (args.labels.split(',') if args.labels else [label_of(a) for a in analyses])
         if len(labels) != len(analyses):
-            print(f'compare: {len(labels)} labels for {len(analyses)} bags', file=sys.stderr)
-            return 2
+            return fail('compare', f'--labels gives {len(labels)} labels for {len(analyses)} '
+                                   'bags; give one per bag, comma-separated')
         if len(set(labels)) != len(labels):
             labels = [f'{lab} [{a.run.name}]' for lab, a in zip(labels, analyses, strict=True)]
         if len(set(labels)) != len(labels):
             labels = [f'{lab} #{i + 1}' for i, lab in enumerate(labels)]
+        from barrel_ros.viz.run import error_overlay  # noqa: PLC0415 (matplotlib, once needed)
+
         doc = comparison(analyses, labels)
         out = args.out or Path('out') / 'compare'
         figure = error_overlay([a.run for a in analyses], labels, out / 'error_overlay.png')
         doc['figure'] = str(figure)
         (out / 'comparison.json').write_text(json.dumps(doc, indent=2, allow_nan=False) + '\n')
     except (BarrelError, OSError) as err:
-        print(f'compare: {err}', file=sys.stderr)
-        return 2
+        return fail('compare', str(err))
+    except KeyboardInterrupt:
+        fail('compare', 'interrupted')
+        return 130
     kinds = sorted({a.trajectory for a in analyses})
     if len(kinds) > 1:
         print(f'compare: warning: the bags run different trajectories {kinds}: per-phase '

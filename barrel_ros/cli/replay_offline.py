@@ -22,6 +22,7 @@ import json
 import math
 import sys
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -30,14 +31,14 @@ import numpy.typing as npt
 
 from barrel_ros.bag.dataset import RunData, load_run
 from barrel_ros.bag.errors import BagError
-from barrel_ros.cli.analyze import text_table
+from barrel_ros.cli.analyze import SETTLE_ARG, text_table
+from barrel_ros.cli.arguments import ArgumentParser, fail, number_list
 from barrel_ros.core import contract
 from barrel_ros.core.analysis.observer_accuracy import SETTLE, ObserverAccuracy, observer_accuracy
-from barrel_ros.core.config import build_section
+from barrel_ros.core.config import build_section, param_info
 from barrel_ros.core.control.observer import ExtendedStateObserver, ObserverParams
 from barrel_ros.core.control.presets import ControllerPreset, load_preset
 from barrel_ros.core.errors import BarrelError
-from barrel_ros.core.loop import nominal_plant
 from barrel_ros.core.rig.params import load_rig_parameters
 
 FloatArray = npt.NDArray[np.float64]
@@ -99,16 +100,6 @@ def replay_observer(run: RunData, params: ObserverParams, preset: ControllerPres
     return ReplayResult(params, est, acc, diff)
 
 
-def _values(text: str | None, name: str) -> list[float] | None:
-    if text is None:
-        return None
-    try:
-        return [float(v) for v in text.split(',') if v.strip()]
-    except ValueError as err:
-        raise BarrelError(f'--{name}: expected a number or comma-separated numbers, got '
-                          f'{text!r}') from err
-
-
 def observer_grid(base: ObserverParams, *, omega0: list[float] | None,
                   levant_gain: list[float] | None,
                   pressure_cutoff: list[float] | None) -> list[ObserverParams]:
@@ -126,6 +117,8 @@ def observer_grid(base: ObserverParams, *, omega0: list[float] | None,
 
 
 def _preset(run: RunData, name: str | None, rig_params: Path | None) -> ControllerPreset:
+    from barrel_ros.core.loop import nominal_plant  # noqa: PLC0415 (numba: once a bag is read)
+
     path: str | None = str(rig_params) if rig_params else None
     if path is None and run.config is not None and run.config.rig_params \
             and Path(run.config.rig_params).is_file():
@@ -162,19 +155,27 @@ def _cell(row: dict[str, Any], name: str) -> str:
     return '—' if v is None else f'{v:.4g}'
 
 
+def _grid(option: str, name: str) -> Callable[[str], list[float]]:
+    """``option``: one value or a comma-separated list, each in the observer's declared range."""
+    return number_list(option, param_info(ObserverParams, name))
+
+
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    """Command-line arguments."""
-    parser = argparse.ArgumentParser(prog='replay_offline', description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    """Command-line arguments (an error: one line naming the option, exit status 2)."""
+    parser = ArgumentParser(prog='replay_offline', description=__doc__,
+                            formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('bag', type=Path, help='rosbag2 MCAP directory or .mcap file')
     parser.add_argument('--preset', help="preset name or YAML (default: the run's, else tuned)")
-    parser.add_argument('--omega0', help='observer bandwidth ω0 [rad/s], or a list a,b,c')
-    parser.add_argument('--levant-gain', help='Levant gain L [rad/s³], or a list')
-    parser.add_argument('--pressure-cutoff', help='port-pressure low-pass [rad/s] (0 = off), '
-                        'or a list')
+    parser.add_argument('--omega0', type=_grid('--omega0', 'omega0'),
+                        help='observer bandwidth ω0 [rad/s], or a list a,b,c')
+    parser.add_argument('--levant-gain', type=_grid('--levant-gain', 'levant_gain'),
+                        help='Levant gain L [rad/s³], or a list')
+    parser.add_argument('--pressure-cutoff', type=_grid('--pressure-cutoff', 'pressure_cutoff'),
+                        help='port-pressure low-pass [rad/s] (0 = off), or a list')
     parser.add_argument('--rig-params', type=Path, help='rig parameter YAML (nominal model)')
-    parser.add_argument('--settle', type=float, default=SETTLE,
-                        help=f'start-up excluded from the errors [s] (default {SETTLE})')
+    parser.add_argument('--settle', type=SETTLE_ARG, default=SETTLE,
+                        help=f'start-up excluded from the errors [s], 0 … 86400 '
+                        f'(default {SETTLE})')
     parser.add_argument('--json', type=Path, help='write the results as JSON to this file')
     return parser.parse_args(argv)
 
@@ -185,10 +186,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         run = load_run(args.bag)
         preset = _preset(run, args.preset, args.rig_params)
-        grid = observer_grid(preset.observer,
-                             omega0=_values(args.omega0, 'omega0'),
-                             levant_gain=_values(args.levant_gain, 'levant-gain'),
-                             pressure_cutoff=_values(args.pressure_cutoff, 'pressure-cutoff'))
+        grid = observer_grid(preset.observer, omega0=args.omega0,
+                             levant_gain=args.levant_gain, pressure_cutoff=args.pressure_cutoff)
         results = [replay_observer(run, p, preset, settle=args.settle) for p in grid]
         rows = [result_row(r) for r in results]
         if args.json:
@@ -198,8 +197,10 @@ def main(argv: list[str] | None = None) -> int:
             args.json.parent.mkdir(parents=True, exist_ok=True)
             args.json.write_text(json.dumps(doc, indent=2, allow_nan=False) + '\n')
     except (BarrelError, OSError) as err:
-        print(f'replay_offline: {err}', file=sys.stderr)
-        return 2
+        return fail('replay_offline', str(err))
+    except KeyboardInterrupt:
+        fail('replay_offline', 'interrupted')
+        return 130
     for note in run.warnings:
         print(f'replay_offline: warning: {note}', file=sys.stderr)
     if run.timing.missed_encoder:

@@ -7,18 +7,19 @@ open-loop valve step; writes the balancing torque figure (paper Fig. 2) and the 
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import math
 import sys
 from pathlib import Path
 
-from barrel_ros.core.errors import BarrelError
+from barrel_ros.cli.arguments import ArgumentParser, RunArguments, fail, field_number, number
+from barrel_ros.core.config import param_info
+from barrel_ros.core.errors import BarrelError, ParameterError
 from barrel_ros.core.rig.balancing import BalanceCurve, balance_curve
 from barrel_ros.core.rig.characterize import StepResponse, step_response, valve_flow
 from barrel_ros.core.rig.linear import hydraulic_natural_frequency
-from barrel_ros.core.rig.params import RigParameters, load_rig_parameters
+from barrel_ros.core.rig.params import RigParameters, Valve, load_rig_parameters
 from barrel_ros.core.rig.plant import RigEmulator
 
 
@@ -64,30 +65,61 @@ def build_report(params: RigParameters, *, step: float, seed: int) -> RigReport:
     return RigReport(summary, curve, resp, holds)
 
 
+def _check_step(step: float, params: RigParameters) -> None:
+    """Refuse a step the valve cannot take: beyond its input range ±valve.input_limit.
+
+    Raises:
+        ParameterError: Naming ``--step`` and the range of the rig's valve.
+    """
+    limit = params.valve.input_limit
+    if abs(step) > limit:
+        msg = (f'{step:g} V is outside the valve\'s input range [{-limit:g}, {limit:g}] V '
+               '(valve.input_limit of the rig parameters)')
+        raise ParameterError('--step', msg)
+
+
+def write_outputs(report: RigReport, out: Path, step: float) -> None:
+    """The JSON summary and the two figures into ``out``.
+
+    Raises:
+        OSError: If ``out`` cannot be created or written.
+    """
+    from barrel_ros.viz.rig import plot_balance_curve, plot_step_response  # noqa: PLC0415
+
+    out.mkdir(parents=True, exist_ok=True)
+    plot_balance_curve(report.curve, out / 'balance_torque.png')
+    resp = report.step
+    plot_step_response(resp.time, resp.angle, resp.velocity, resp.port_a, resp.port_b,
+                       path=out / 'step_response.png',
+                       title=f'Open-loop valve step {step:+} V from hold at 36°')
+    (out / 'rig_report.json').write_text(json.dumps(report.summary, indent=2) + '\n')
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: ``rig_report [--params rig.yaml] [--out DIR] [--step V] [--seed N]``."""
-    parser = argparse.ArgumentParser(prog='rig_report', description=__doc__)
+    parser = ArgumentParser(prog='rig_report', description=__doc__.split('\n\n')[0])
     parser.add_argument('--params', type=Path, help='rig parameter YAML (default: built-in)')
     parser.add_argument('--out', type=Path, default=Path('out/rig_report'),
                         help='output directory for JSON and PNG files')
-    parser.add_argument('--step', type=float, default=0.2, help='valve step above hold [V]')
-    parser.add_argument('--seed', type=int, default=0, help='sensor noise seed')
+    limit = param_info(Valve, 'input_limit')
+    step = dataclasses.replace(limit, low=-limit.high,
+                               description='Valve step above hold, within ±valve.input_limit')
+    parser.add_argument('--step', type=number('--step', step), default=0.2,
+                        help='valve step above hold [V], within ±valve.input_limit (10 V)')
+    parser.add_argument('--seed', type=field_number('--seed', RunArguments, 'seed'), default=0,
+                        help='sensor noise seed, 0 … 2147483647')
     args = parser.parse_args(argv)
     try:
         params = load_rig_parameters(args.params)
+        _check_step(args.step, params)
         report = build_report(params, step=args.step, seed=args.seed)
-    except BarrelError as err:
-        print(f'rig_report: {err}', file=sys.stderr)
-        return 2
-    from barrel_ros.viz.rig import plot_balance_curve, plot_step_response  # noqa: PLC0415
-
-    args.out.mkdir(parents=True, exist_ok=True)
-    plot_balance_curve(report.curve, args.out / 'balance_torque.png')
+        write_outputs(report, args.out, args.step)
+    except (BarrelError, OSError) as err:
+        return fail('rig_report', str(err))
+    except KeyboardInterrupt:
+        fail('rig_report', 'interrupted')
+        return 130
     resp = report.step
-    plot_step_response(resp.time, resp.angle, resp.velocity, resp.port_a, resp.port_b,
-                       path=args.out / 'step_response.png',
-                       title=f'Open-loop valve step {args.step:+} V from hold at 36°')
-    (args.out / 'rig_report.json').write_text(json.dumps(report.summary, indent=2) + '\n')
     q_rated = report.summary['valve_flow_at_rating_L_per_min']
     print(f'valve flow at rating (full opening, 3.5 MPa per land): {q_rated:.2f} L/min')
     print('hold points:   angle   command   P1 [MPa]  P2 [MPa]  Ps [MPa]  f_h [Hz]')

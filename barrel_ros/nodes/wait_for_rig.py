@@ -7,7 +7,7 @@ check the link (domain id, discovery range), and returns 3.
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import math
 import sys
 import time
@@ -20,17 +20,32 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import FluidPressure, JointState
 
+from barrel_ros.cli.arguments import ArgumentParser, field_number
 from barrel_ros.core import contract
+from barrel_ros.core.config import spec
 from barrel_ros.nodes.conversions import qos_profile
 
 #: Exit status when the rig did not show up in time.
 EXIT_TIMEOUT = 3
 
 
+@dataclasses.dataclass(frozen=True)
+class WaitArguments:
+    """The options of ``wait_for_rig``.
+
+    Attributes:
+        timeout: Longest wait for the rig's first samples [s].
+    """
+
+    timeout: float = spec(10.0, 's', (0.0, 3600.0), 'designed',
+                          "Longest wait for the rig's first samples")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``wait_for_rig [--timeout S]``."""
-    parser = argparse.ArgumentParser(prog='wait_for_rig', description=__doc__.split('\n')[0])
-    parser.add_argument('--timeout', type=float, default=10.0, help='seconds (default 10)')
+    parser = ArgumentParser(prog='wait_for_rig', description=__doc__.split('\n')[0])
+    parser.add_argument('--timeout', type=field_number('--timeout', WaitArguments, 'timeout'),
+                        default=10.0, help='seconds, 0 … 3600 (default 10)')
     args = parser.parse_args(argv)
     rclpy.init(args=None, signal_handler_options=SignalHandlerOptions.NO)
     node = Node('wait_for_rig')

@@ -50,11 +50,14 @@ def test_rig_bag_without_truth_reports_innovation_only(
     assert 'no ground truth' in capsys.readouterr().out
 
 
-def test_out_of_range_override_is_exit_2_naming_the_key(
+def test_out_of_range_override_is_exit_2_naming_the_option_and_its_range(
         capsys: pytest.CaptureFixture[str]) -> None:
-    assert replay_offline.main([str(SINE_SMC), '--omega0', '1e7']) == 2
+    with pytest.raises(SystemExit) as stop:
+        replay_offline.main([str(SINE_SMC), '--omega0', '40,1e7'])
+    assert stop.value.code == 2
     err = capsys.readouterr().err
-    assert 'observer.omega0' in err
+    assert err.startswith('replay_offline: argument --omega0: 1e7 is out of range')
+    assert '[0.1, 5000] rad/s' in err  # observer.omega0's declared range
     assert 'Traceback' not in err
     assert err.count('\n') == 1
 

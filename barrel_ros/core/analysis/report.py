@@ -36,6 +36,29 @@ def default_blend(trajectory: str) -> float:
             'multisine': MultiSineParams().blend_time}.get(trajectory, SINE_BLEND)
 
 
+def blend_exclusion(time: npt.ArrayLike, exclude: float, trajectory: str
+                    ) -> tuple[float, str | None]:
+    """The start-up to exclude from a sine analysis, or 0 when it would leave nothing.
+
+    A run that has fewer than 2 samples after its blend-in (it lasts no longer than the
+    blend-in) is analysed whole, blend-in included, with a warning saying so.
+
+    Args:
+        time: Sample times [s] of the samples analysed.
+        exclude: The blend-in to exclude [s].
+        trajectory: Trajectory kind (for the warning).
+
+    Returns:
+        The exclusion [s] and the warning (``None`` if the blend-in is excluded as asked).
+    """
+    t = np.asarray(time, dtype=np.float64)
+    if exclude <= 0.0 or t.size < 2 or int(np.sum(t - t[0] >= exclude)) >= 2:
+        return exclude, None
+    span = float(t[-1] - t[0]) + (float(t[1] - t[0]))
+    return 0.0, (f'the run lasts {span:.2f} s, not longer than the {exclude:.2f} s blend-in of '
+                 f'a {trajectory} run: the whole run is analysed, blend-in included')
+
+
 @dataclasses.dataclass(frozen=True)
 class RunSummary:
     """The paper's comparison figures of one run, in degrees (NaN where not applicable).
@@ -55,6 +78,7 @@ class RunSummary:
         tv_rate: Total variation of u per second [V/s].
         hf_fraction: Fraction of u's power above 20 Hz.
         segments: The per-phase metrics behind the figures.
+        warnings: What the summary could not do as asked (a run within its blend-in).
     """
 
     trajectory: str
@@ -71,6 +95,7 @@ class RunSummary:
     tv_rate: float
     hf_fraction: float
     segments: RunSegments
+    warnings: tuple[str, ...] = ()
 
 
 def _first(segments: RunSegments, label: str) -> tuple[float, float]:
@@ -92,19 +117,26 @@ def summarize_run(time: npt.ArrayLike, true_angle: npt.ArrayLike, reference: npt
         command: Valve command [V].
         trajectory: ``ptp`` (segmented into phases; moves inside the blend-in are not the
             commanded moves) or a sine kind (analysed after the blend-in).
-        blend_time: Start-up blend-in [s] (default: the trajectory kind's default).
+        blend_time: Start-up blend-in [s] (default: the trajectory kind's default); a sine
+            run no longer than it is summarised whole (:func:`blend_exclusion`).
 
     Returns:
         The summary.
+
+    Raises:
+        SignalError: On bad arrays or a run of fewer than 2 samples.
     """
     ref = np.asarray(reference, dtype=np.float64)
     blend = default_blend(trajectory) if blend_time is None else blend_time
+    notes: list[str] = []
     if trajectory == 'ptp':
         seg = run_segments(time, true_angle, ref[:, 0], command, trajectory='ptp',
                            velocity_ref=ref[:, 1], blend_end=blend)
     else:
+        exclude, note = blend_exclusion(time, blend, trajectory)
+        notes += [note] if note else []
         seg = run_segments(time, true_angle, ref[:, 0], command, trajectory=trajectory,
-                           exclude_before=blend)
+                           exclude_before=exclude)
     asc_max, _ = _first(seg, ASCENDING)
     _, asc_steady = _first(seg, HOLD_AFTER_ASCENT)
     desc_max, _ = _first(seg, DESCENDING)
@@ -117,7 +149,7 @@ def summarize_run(time: npt.ArrayLike, true_angle: npt.ArrayLike, reference: npt
         error_min=w.min * _DEG, error_max=w.max * _DEG, rms=w.rms * _DEG,
         overall_max_abs=w.max_abs * _DEG, u_rms=w.u_rms,
         saturated_fraction=w.saturation_time / duration if duration > 0 else math.nan,
-        tv_rate=w.tv_rate, hf_fraction=w.hf_fraction, segments=seg)
+        tv_rate=w.tv_rate, hf_fraction=w.hf_fraction, segments=seg, warnings=tuple(notes))
 
 
 def summary_table(summary: RunSummary) -> str:

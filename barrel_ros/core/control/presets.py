@@ -58,7 +58,7 @@ from barrel_ros.core.control.smc import (
     surface_roots,
 )
 from barrel_ros.core.control.trajectory import TRAJECTORY_KINDS, make_trajectory, peak_values
-from barrel_ros.core.errors import ParameterError
+from barrel_ros.core.errors import ConfigFileError, ParameterError
 
 _DEG = math.pi / 180.0
 
@@ -278,6 +278,25 @@ def preset_path(name: str) -> Path:
     return config_file(f'control_{name}.yaml')
 
 
+def shipped_presets() -> list[str]:
+    """Names of the presets found in :func:`config_dirs` (``control_<name>.yaml``), sorted."""
+    names = {f.name[len('control_'):-len('.yaml')] for d in config_dirs() if d.is_dir()
+             for f in d.glob('control_*.yaml') if f.is_file()}
+    return sorted(names)
+
+
+def unknown_preset_message(name: str) -> str:
+    """Why preset ``name`` was not found: the presets available and where they were looked for."""
+    env = os.environ.get('BARREL_ROS_CONFIG_DIR')
+    places = [f'{d}' + ('' if d.is_dir() else ' (absent)') for d in config_dirs()]
+    if not env:
+        places.insert(0, '$BARREL_ROS_CONFIG_DIR (unset)')
+    available = ', '.join(shipped_presets()) or 'none'
+    return (f'unknown preset {name!r}: the presets available are {available}; looked for '
+            f'control_{name}.yaml in {"; ".join(places)}. Name one of them, or give the path '
+            'of a preset YAML file')
+
+
 def load_preset(
     source: str | Path | Mapping[str, Any] = DEFAULT_PRESET,
     *,
@@ -295,7 +314,8 @@ def load_preset(
 
     Raises:
         ParameterError: On any invalid value, naming its dotted key.
-        ConfigFileError: If the file cannot be read or parsed.
+        ConfigFileError: If the file cannot be read or parsed, or no shipped preset has the
+            name (the message lists the presets available and where they were looked for).
 
     Warns:
         NonHurwitzWarning: If the surface is not Hurwitz and ``preset.allow_non_hurwitz`` is true.
@@ -307,6 +327,8 @@ def load_preset(
         path = Path(source)
         if isinstance(source, str) and path.suffix == '' and len(path.parts) == 1:
             path = preset_path(source)
+            if not path.is_file():
+                raise ConfigFileError(unknown_preset_message(source))
         raw = load_yaml(path)
         origin = str(path)
     return _build(raw, plant or NominalPlant(), origin)
