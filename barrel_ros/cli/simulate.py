@@ -29,8 +29,8 @@ from barrel_ros.core.control.trajectory import TRAJECTORY_KINDS
 from barrel_ros.core.errors import BarrelError
 from barrel_ros.core.loop import CONTROLLERS, ClosedLoop, RunConfig
 
-#: Memory a run holds per sample [bytes]: the loop's 17 float64 columns and the summary's
-#: working arrays (measured: test_memory_per_sample_is_within_the_estimate).
+#: Memory a run holds per sample [bytes]: the loop's 17 float64 columns (136 B) and the summary's
+#: working arrays; measured (tracemalloc peak, 30 s vs 60 s sine) 198 B, so a 60 % margin.
 MEMORY_BYTES_PER_SAMPLE = 320
 #: Bag size per sample [bytes] (uncompressed MCAP; measured about 1.24 kB).
 BAG_BYTES_PER_SAMPLE = 1300
