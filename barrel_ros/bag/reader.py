@@ -13,7 +13,7 @@ import dataclasses
 import struct
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 import numpy.typing as npt
@@ -71,7 +71,10 @@ class TopicSeries:
         """
         if field not in self.field_names:
             raise BagError(f'{self.name} has no entry {field!r}; it has {list(self.field_names)}')
-        return self.values[:, self.field_names.index(field)]
+        i = self.field_names.index(field)
+        if i >= self.values.shape[1]:  # named, but no message carried a value for it
+            return np.full(len(self), np.nan)
+        return self.values[:, i]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -195,14 +198,33 @@ _MCAP_ERRORS = (McapError, struct.error, EOFError, ValueError, OverflowError,
                 zstandard.ZstdError)
 
 
-def _records(stream: Any, size: int) -> Iterator[McapRecord]:
+class _Bounded:
+    """A binary file whose reads never ask for more than is left in it.
+
+    A corrupt length field (a chunk claiming a terabyte) then reads what the file has, and the
+    parser fails on the short record, instead of allocating the claimed size first.
+    """
+
+    def __init__(self, stream: BinaryIO, size: int) -> None:
+        self._stream = stream
+        self._left = size
+
+    def read(self, n: int = -1) -> bytes:
+        """At most ``n`` bytes (all that is left if ``n`` < 0)."""
+        data = self._stream.read(self._left if n < 0 else min(n, self._left))
+        self._left -= len(data)
+        return data
+
+
+def _records(stream: BinaryIO, size: int) -> Iterator[McapRecord]:
     """The records of an MCAP stream, chunks opened here with bounded sizes.
 
     Raises:
         McapError: On a record longer than the file, or a chunk of unknown compression, of a
             declared size above :data:`MAX_CHUNK_BYTES`, or that does not decompress.
     """
-    for record in StreamReader(stream, emit_chunks=True, record_size_limit=size).records:
+    bounded: Any = _Bounded(stream, size)
+    for record in StreamReader(bounded, emit_chunks=True, record_size_limit=size).records:
         if not isinstance(record, Chunk):
             yield record
             continue
