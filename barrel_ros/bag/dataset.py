@@ -110,6 +110,9 @@ class StreamJoin:
     def notes(self) -> list[str]:
         """One warning per kind of dropped or unplaced message (none if all were placed)."""
         out = []
+        if self.joined_by != 'index' and self.topic != contract.ENCODER.name:
+            out.append(f'{self.topic} has no sample index in any frame_id: joined by '
+                       f'{self.joined_by}, the fallback for streams without indices')
         if self.malformed:
             out.append(f'{self.topic}: dropped {self.malformed} of {self.messages} messages '
                        'whose frame_id is not a sample index (1 to 12 ASCII digits): a second '

@@ -31,6 +31,7 @@ from barrel_ros.core import contract
 
 IntArray = npt.NDArray[np.int64]
 FloatArray = npt.NDArray[np.float64]
+_INT64_MAX = 2**63 - 1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,7 +41,7 @@ class TopicSeries:
     Attributes:
         name: Topic name.
         msgtype: Message type.
-        log_ns: Bag (receive) timestamps [ns].
+        log_ns: Bag (receive) timestamps [ns] (−1 where beyond int64: a corrupt log time).
         stamp_ns: Header stamps [ns] (−1 where the type has no header).
         index: Sample indices from ``header.frame_id`` (−1 where absent).
         values: One row per message: JointState ``position``, FluidPressure [Pa abs],
@@ -360,7 +361,8 @@ def open_bag(path: str | Path, topics: list[str] | None = None) -> Bag:
         if rows is None:
             rows = data[raw.topic] = _Rows(raw.msgtype, raw.qos)
         stamp, index, values, names, text = _decode(raw.msgtype, msg)
-        rows.rows.append((raw.log_ns, stamp, index, values, text))
+        log = raw.log_ns if raw.log_ns <= _INT64_MAX else -1  # MCAP's uint64, beyond year 2262
+        rows.rows.append((log, stamp, index, values, text))
         if not rows.names:
             rows.names = names
         count += 1

@@ -113,6 +113,13 @@ def analyze_run_data(run: RunData, *, trajectory: str | None = None,
     """
     run.require_tracking()
     assert run.reference is not None  # checked above
+    with np.errstate(over='ignore', invalid='ignore'):  # absurd values give inf metrics ('—')
+        return _analyze(run, trajectory, blend, settle)
+
+
+def _analyze(run: RunData, trajectory: str | None, blend: float | None, settle: float
+             ) -> Analysis:
+    assert run.reference is not None
     kind = trajectory or run.trajectory
     warnings: list[str] = []
     ref = run.reference
@@ -271,11 +278,11 @@ def _data_lines(run: RunData) -> list[str]:
     """What the analysis left out of the bag: outside the controlled segment, dropped."""
     lines = []
     if run.segment is not None and run.segment.note:
-        lines.append(run.segment.note)
+        lines.append(f'controlled segment: {run.segment.note}')
     for join in run.streams.values():
         if join.malformed or join.duplicates:
-            lines.append(f'{join.topic}: dropped {join.malformed} messages with a malformed '
-                         f'sample index and {join.duplicates} repeating one')
+            lines.append(f'dropped from {join.topic}: {join.malformed} messages with a '
+                         f'malformed sample index, {join.duplicates} repeating one')
     return lines
 
 
@@ -302,7 +309,7 @@ def terminal_report(a: Analysis) -> str:
                   text_table(('channel', 'RMS', 'max|err|', 'bias', 'unit'),
                              _observer_rows(a.observer))]
     lines += ['loop timing: ' + '; '.join(_timing_lines(run))]
-    lines += [f'left out: {line}' for line in _data_lines(run)]
+    lines += _data_lines(run)
     return '\n'.join(lines)
 
 

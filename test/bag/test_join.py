@@ -115,6 +115,9 @@ def test_a_bag_without_any_sample_index_falls_back_to_stamps_and_says_so(
     run = load_run(realtime_bag(tmp_path / 'b', ptp_run(), frame_ids=False))
     assert run.streams[contract.ENCODER.name].joined_by == 'stamp'
     assert run.streams[contract.REFERENCE.name].joined_by == 'stamp'
-    assert any('no sample index in any frame_id' in w and 'fallback' in w for w in run.warnings)
+    assert any(w.startswith('/barrel/encoder has no sample index in any frame_id: samples '
+                            'numbered by stamp order') for w in run.warnings)
+    assert any(w.startswith('/barrel/reference has no sample index in any frame_id: joined by '
+                            'stamp') for w in run.warnings)
     assert run.reference is not None
     assert np.array_equal(run.reference[:, 0], ptp_run().xd)  # stamps are exact: same join

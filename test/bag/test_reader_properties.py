@@ -13,12 +13,15 @@ import contextlib
 import functools
 import io
 import os
+import struct
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from mcap.opcode import Opcode
 
 from barrel_ros.bag import encode
 from barrel_ros.bag.dataset import run_from_bag
@@ -164,3 +167,22 @@ def test_any_stamps_frame_ids_and_values_are_analysed_or_refused(
                     w.write(x.topic, x.log_ns, x.data)
         read_or_refuse(bag)
         analyze_exits_cleanly(bag)
+
+
+# ------------------------------------------------ what the properties found, kept as examples
+def test_a_length_field_claiming_a_terabyte_is_refused_without_allocating_it() -> None:
+    chunk = (struct.pack('<QQQI', 0, 0, 10, 0) + struct.pack('<I', 0)  # times, sizes, ''
+             + struct.pack('<Q', 2**40) + b'\x00' * 64)  # data length: 1 TiB, 64 bytes follow
+    data = MAGIC + bytes([Opcode.CHUNK]) + struct.pack('<Q', len(chunk)) + chunk
+    with mcap_file(data) as path, pytest.raises(BagError, match='not readable as MCAP'):
+        open_bag(path)
+
+
+def test_a_log_time_beyond_int64_is_read_as_unknown() -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        bag = Path(tmp) / 'b'
+        with BagWriter(bag) as w:
+            w.write(contract.VALVE_COMMAND.name, 2**64 - 1, encode.float64(1.5))
+        series = open_bag(bag).series[contract.VALVE_COMMAND.name]
+    assert series.log_ns.tolist() == [-1]
+    assert series.values[:, 0].tolist() == [1.5]
