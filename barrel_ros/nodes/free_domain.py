@@ -12,6 +12,7 @@ stops if a second node of its run's names appears on its domain.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import random
 import sys
 import time
@@ -21,44 +22,41 @@ import rclpy
 from rclpy.context import Context
 from rclpy.signals import SignalHandlerOptions
 
+from barrel_ros.cli.arguments import ArgumentParser, field_number
+from barrel_ros.core.config import spec
+
 #: Exit status when no free domain was found.
 EXIT_NONE_FREE = 1
-#: Exit status for bad arguments.
-EXIT_USAGE = 2
 #: The range of domain ids usable with the default Fast DDS port mapping.
 DOMAIN_RANGE = (0, 232)
 
 
+@dataclasses.dataclass(frozen=True)
+class ProbeArguments:
+    """Numeric options of ``free_domain``.
+
+    Attributes:
+        listen: How long each domain is watched for nodes [s].
+        tries: Domains tried before giving up [1].
+    """
+
+    listen: float = spec(1.0, 's', (0.05, 10.0), 'designed',
+                         'Time each domain is watched for nodes')
+    tries: int = spec(8, '1', (1, 233), 'designed', 'Domains tried before giving up',
+                      integer=True)
+
+
 def _range(text: str) -> tuple[int, int]:
     low, sep, high = text.partition('-')
+    valid = (f'--candidates takes LOW-HIGH, whole numbers with {DOMAIN_RANGE[0]} ≤ LOW ≤ '
+             f'HIGH ≤ {DOMAIN_RANGE[1]}')
     try:
         lo, hi = int(low), int(high if sep else low)
-    except ValueError as err:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a range LOW-HIGH of integers') from err
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a range: {valid}') from None
     if not DOMAIN_RANGE[0] <= lo <= hi <= DOMAIN_RANGE[1]:
-        msg = f'{text!r}: need {DOMAIN_RANGE[0]} ≤ LOW ≤ HIGH ≤ {DOMAIN_RANGE[1]}'
-        raise argparse.ArgumentTypeError(msg)
+        raise argparse.ArgumentTypeError(f'{text} is out of range: {valid}')
     return lo, hi
-
-
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError as err:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a number of seconds') from err
-    if not 0.05 <= value <= 10.0:
-        raise argparse.ArgumentTypeError(f'{text!r}: must be within [0.05, 10] s')
-    return value
-
-
-def _tries(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError as err:
-        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from err
-    if not 1 <= value <= 233:
-        raise argparse.ArgumentTypeError(f'{text!r}: must be within [1, 233]')
-    return value
 
 
 def others_on(domain: int, listen: float) -> list[str]:
@@ -84,21 +82,22 @@ def others_on(domain: int, listen: float) -> list[str]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``free_domain [--candidates LOW-HIGH] [--listen S] [--tries N]``."""
-    parser = argparse.ArgumentParser(prog='free_domain', description=__doc__.split('\n')[0])
+    parser = ArgumentParser(prog='free_domain', description=__doc__.split('\n')[0])
     parser.add_argument('--candidates', type=_range, default=(10, 100),
                         help='domain ids to draw from, LOW-HIGH (default 10-100)')
-    parser.add_argument('--listen', type=_seconds, default=1.0,
-                        help='seconds to watch each domain for nodes (default 1)')
-    parser.add_argument('--tries', type=_tries, default=8,
-                        help='domains to try before giving up (default 8)')
-    parser.add_argument('--exclude', type=int, nargs='*', default=[],
-                        help='domain ids not to take (e.g. locked by another launch)')
+    parser.add_argument('--listen', type=field_number('--listen', ProbeArguments, 'listen'),
+                        default=1.0, help='seconds to watch each domain for nodes (default 1)')
+    parser.add_argument('--tries', type=field_number('--tries', ProbeArguments, 'tries'),
+                        default=8, help='domains to try before giving up (default 8)')
+    parser.add_argument('--exclude', type=_range, nargs='*', default=[],
+                        help='domain ids (or LOW-HIGH ranges) not to take, e.g. locked ones')
     args = parser.parse_args(argv)
     low, high = args.candidates
-    pool = [d for d in range(low, high + 1) if d not in set(args.exclude)]
+    excluded = {d for lo, hi in args.exclude for d in range(lo, hi + 1)}
+    pool = [d for d in range(low, high + 1) if d not in excluded]
     random.SystemRandom().shuffle(pool)
     busy: list[str] = []
-    for domain in pool[:args.tries]:
+    for domain in pool[:int(args.tries)]:
         seen = others_on(domain, args.listen)
         if not seen:
             print(domain)

@@ -45,6 +45,7 @@ def command(name: str, bag: Path, out: Path) -> list[str]:
         'replay_offline': [str(exe(name)), str(bag)],
         'rig_report': [str(exe(name)), '--out', str(out)],
         'wait_for_rig': [str(exe(name))],
+        'free_domain': [str(exe(name)), '--candidates', '231-232'],
     }[name]
 
 
@@ -62,6 +63,8 @@ OPTIONS = (
     ('rig_report', '--step', '[-100, 100] V', '-10', 0),
     ('rig_report', '--seed', '[0, 2147483647]', '0', 0),
     ('wait_for_rig', '--timeout', '[0, 3600] s', '0', 3),
+    ('free_domain', '--listen', '[0.05, 10] s', '0.05', 0),
+    ('free_domain', '--tries', '[1, 233]', '1', 0),
 )
 
 
