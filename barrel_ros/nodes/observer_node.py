@@ -179,6 +179,10 @@ class ObserverNode(runtime.SuiteNode):
         if self.estimates == 1:
             self.diag.set(OK, 'running')
 
+    def on_shutdown(self) -> None:
+        """Publish the final status (its counters), so the bag has them."""
+        self.diag.publish()
+
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``observer`` executable."""
