@@ -1038,8 +1038,10 @@ class SampleSlots:
     and dropped; a message of a sample already closed, up to ``buffer`` samples back, is a
     late duplicate and dropped (counted in :attr:`stale`); one more than ``buffer`` samples
     back is a *stream break* (a restarted writer, or a stray sample far ahead that was closed):
-    the table starts afresh from it (counted in :attr:`resets`), so a single sample far ahead
-    can never make every later sample look old. A second message for a slot already filled is
+    the table accepts the samples from there on again (counted in :attr:`resets`), so a single
+    sample far ahead can never make every later sample look old; when the table is full, the
+    entry farthest from the latest closed sample is dropped (a stray far away, never the live
+    stream). A second message for a slot already filled is
     a conflict (two writers disagree about sample k): the first is kept, the sample is marked
     in :attr:`conflicted` (the node treats it as invalid) and counted in :attr:`conflicts`.
 
@@ -1068,8 +1070,12 @@ class SampleSlots:
             if self.done - k <= self.buffer:
                 self.stale += 1
                 return None
-            self.pending.clear()
-            self.done = k - 1
+            # a new stream (or the live one after a stray far ahead was closed): accept what
+            # comes up to ``buffer`` samples behind this message too (a reference, published
+            # ahead, may come before the estimates of the samples before it), and keep the
+            # entries pending (the live stream's references published ahead are among them;
+            # strays far away are the first evicted)
+            self.done = k - 1 - self.buffer
             self.resets += 1
         entry = self.pending.get(k)
         if entry is None:
@@ -1087,7 +1093,15 @@ class SampleSlots:
         return entry
 
     def close(self, k: int) -> None:
-        """Sample ``k`` is handled: forget it and every older sample."""
+        """Sample ``k`` is handled: forget it and every older sample.
+
+        A sample far ahead of the latest closed one (a stray) is forgotten alone: the live
+        stream's entries stay, so it goes on when its next message arrives.
+        """
+        if k - self.done > self.buffer and self.done >= 0:
+            self.pending.pop(k, None)
+            self.done = k
+            return
         self.done = k
         for i in [i for i in self.pending if i <= k]:
             del self.pending[i]

@@ -62,3 +62,24 @@ def test_a_finite_but_impossible_estimate_is_refused_or_leaves_the_law_finite() 
     assert math.isfinite(law.integral), law.integral
     assert abs(law.integral) < 1.0, law.integral
     assert sum(1 for u in us if abs(u) >= 10.0) <= 1, us
+
+
+def test_a_stray_sample_far_ahead_that_completes_costs_the_live_stream_nothing() -> None:
+    """A stray estimate far ahead is handled (and closed) between two live samples: the live
+    references published ahead must survive it, and the live stream must go on."""
+    slots = SampleSlots(3, 64)
+    published = -1
+    joined = 0
+    for k in range(400):
+        if published - k < 10:
+            for i in range(max(published + 1, k), k + 21):
+                slots.put(i, _REF, 'ref')
+            published = k + 20
+        if k == 200:
+            assert slots.put(1_000_000, _EST, 'stray') is not None
+            slots.close(1_000_000)
+        entry = slots.put(k, _EST, 'est')
+        assert entry is not None, f'live sample {k} dropped after the stray'
+        joined += entry[_REF] is not None
+        slots.close(k)
+    assert joined == 400, f'only {joined} of 400 live samples found their reference'
