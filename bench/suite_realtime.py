@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import random
 import re
 import subprocess
 import sys
@@ -32,46 +31,24 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
+from suite_run import (  # bench/, the script's directory, is first on sys.path
+    CLK,
+    LAUNCH,
+    TS,
+    cpu_ticks,
+    launch_realtime,
+    node_pids,
+    probe_params,
+    random_domain,
+    read_latency_log,
+    stats_ms,
+    suite_env,
+    wait_start,
+)
 
-ROOT = Path(__file__).resolve().parents[1]
-LAUNCH = ROOT / 'scripts' / 'barrel_launch'
-NODES = ('plant', 'trajectory', 'observer', 'controller', 'recorder')
-TS = 0.002
 TARGETS = {'latency_p99_ms': 1.0, 'missed_fraction': 0.002, 'suite_cpu_percent': 80.0,
            'lockstep_speedup': 3.0}
 _STAMP = re.compile(r'\[(\d+\.\d+)\] \[plant\]: (.*)')
-_CLK = os.sysconf('SC_CLK_TCK')
-
-
-def _env() -> dict[str, str]:
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(random.randint(10, 100))
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    return env
-
-
-def _node_pids(logs: Path) -> dict[str, int]:
-    pids: dict[str, int] = {}
-    for entry in Path('/proc').iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            cmd = (entry / 'cmdline').read_bytes().split(b'\0')
-        except OSError:
-            continue
-        text = b' '.join(cmd).decode(errors='replace')
-        if str(logs) not in text:
-            continue
-        for name in NODES:
-            if f'lib/barrel_ros/{name} ' in text:
-                pids[name] = int(entry.name)
-    return pids
-
-
-def _cpu_ticks(pid: int) -> int:
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return int(fields[11]) + int(fields[12])  # utime, stime
 
 
 def _plant_events(log: Path) -> dict[str, float]:
@@ -85,67 +62,38 @@ def _plant_events(log: Path) -> dict[str, float]:
     return events
 
 
-def _wait_start(proc: subprocess.Popen[bytes], log: Path, timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            msg = f'barrel_launch exited early with status {proc.returncode}'
-            raise RuntimeError(msg)
-        if log.is_file() and 'sample 0 at' in log.read_text():
-            return
-        time.sleep(0.05)
-    raise RuntimeError('the plant did not start within the timeout')
-
-
-def _pct(x: npt.NDArray[np.floating[Any]], q: float) -> float:
-    return float(np.percentile(x, q)) if x.size else float('nan')
-
-
 def realtime(duration: float, work: Path, launch_args: list[str]) -> dict[str, Any]:
     """Run the suite in real time and measure it."""
     bag = work / 'realtime'
-    lat_file = work / 'latency.json'
-    params = work / 'bench.yaml'
-    params.write_text(f"plant:\n  ros__parameters:\n    latency_log: '{lat_file}'\n",
-                      encoding='utf-8')
+    params, lat_file = probe_params(work)
     logs = Path(f'{bag}.logs')
-    proc = subprocess.Popen(
-        ['bash', str(LAUNCH), '--mode', 'realtime', '--trajectory', 'sine', '--duration',
-         str(duration), '--bag', str(bag), '--params-file', str(params), '--no-summary',
-         *launch_args],
-        env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        start_new_session=True)
-    _wait_start(proc, logs / 'plant.log', 120)
+    proc = launch_realtime(bag, duration, random_domain(), launch_args, params)
+    wait_start(proc, logs / 'plant.log', 120)
     time.sleep(min(1.0, duration / 10))
-    pids = _node_pids(logs)
+    pids = node_pids(logs)
     t0 = time.monotonic()
-    c0 = {n: _cpu_ticks(p) for n, p in pids.items()}
+    c0 = {n: cpu_ticks(p) for n, p in pids.items()}
     time.sleep(max(0.5, duration - min(1.0, duration / 10) - 1.0))
-    c1 = {n: _cpu_ticks(p) for n, p in pids.items()}
+    c1 = {n: cpu_ticks(p) for n, p in pids.items()}
     elapsed = time.monotonic() - t0
     rc = proc.wait(timeout=duration + 120)
-    cpu = {n: 100.0 * (c1[n] - c0[n]) / _CLK / elapsed for n in c0}
-    data = json.loads(lat_file.read_text())
-    lat = np.array(data['latencies'], dtype=np.int64).reshape(-1, 3)
-    lat_ms = (lat[:, 2] - lat[:, 1]) * 1e-6
-    sent = np.sort(lat[:, 1])
-    ticks = np.array(data['tick_ns'], dtype=np.int64)
-    period_ms = np.diff(ticks) * 1e-6
+    cpu = {n: 100.0 * (c1[n] - c0[n]) / CLK / elapsed for n in c0}
+    log = read_latency_log(lat_file)
+    lat_ms = log.latency_ms
+    sent = np.sort(log.lat[:, 1])
+    period_ms = np.diff(log.tick_ns) * 1e-6
     dev = np.abs(period_ms - TS * 1e3)
-    samples = int(data['samples'])
-    late = int(np.count_nonzero(lat_ms > TS * 1e3)) + (samples - lat.shape[0])
+    samples = log.samples
+    late = log.missed_next_tick()
     return {
         'duration_s': duration, 'exit_status': rc, 'samples': samples,
-        'commands_matched': int(lat.shape[0]),
-        'period_ms': {'p50': _pct(period_ms, 50), 'p99': _pct(period_ms, 99),
-                      'max': float(period_ms.max()) if period_ms.size else float('nan')},
-        'jitter_ms': {'p50': _pct(dev, 50), 'p99': _pct(dev, 99),
-                      'max': float(dev.max()) if dev.size else float('nan'),
+        'commands_matched': int(log.lat.shape[0]),
+        'period_ms': stats_ms(period_ms),
+        'jitter_ms': {**stats_ms(dev),
                       'std_period': float(period_ms.std()) if period_ms.size else float('nan')},
-        'latency_ms': {'p50': _pct(lat_ms, 50), 'p99': _pct(lat_ms, 99),
-                       'max': float(lat_ms.max()) if lat_ms.size else float('nan')},
+        'latency_ms': stats_ms(lat_ms),
         'missed_next_tick': {'count': late, 'fraction': late / max(samples, 1),
-                             'ticks_without_command': int(data['missed_ticks'])},
+                             'ticks_without_command': log.missed_ticks},
         'publication_span_s': float((sent[-1] - sent[0]) * 1e-9) if sent.size else 0.0,
         'cpu_percent_of_one_core': {**{n: round(v, 1) for n, v in cpu.items()},
                                     'suite': round(sum(cpu.values()), 1)},
@@ -156,10 +104,12 @@ def lockstep(duration: float, work: Path, launch_args: list[str]) -> dict[str, A
     """Run the suite in lockstep and measure its throughput."""
     bag = work / 'lockstep'
     wall0 = time.monotonic()
+    domain = random_domain()
     rc = subprocess.run(
         ['bash', str(LAUNCH), '--mode', 'lockstep', '--trajectory', 'sine', '--duration',
-         str(duration), '--bag', str(bag), '--no-summary', *launch_args],
-        env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+         str(duration), '--bag', str(bag), '--domain', str(domain), '--no-summary',
+         *launch_args],
+        env=suite_env(domain), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         start_new_session=True, check=False, timeout=duration * 20 + 120).returncode
     total = time.monotonic() - wall0
     ev = _plant_events(Path(f'{bag}.logs') / 'plant.log')
