@@ -9,11 +9,14 @@ turned into a :class:`StartupError` naming the key and the range, and the node e
 
 **Spin loop and shutdown.** :func:`run` owns the process: it initialises rclpy *without* its
 signal handlers and installs its own for SIGINT/SIGTERM, which only set a flag. The loop hands
-the EventsExecutor slices of time (:func:`spin_slice`: ``spin_until_future_complete`` on a
-future that only :meth:`SuiteNode.finish` completes, bounded by ``poll`` and by the node's
-next :attr:`SuiteNode.deadline`), so callbacks run back to back in C++ without a round trip
-through Python per event (``spin()`` stalls in this rclpy, see ``ros2_conventions.md``, and a
-``spin_once`` loop costs a Python iteration per message). Periodic work that must be on time —
+the EventsExecutor slices of time (:func:`spin_slice`: ``spin_once`` calls until the slice,
+bounded by ``poll`` and by the node's next :attr:`SuiteNode.deadline`, is over or a callback
+woke the loop with :meth:`SuiteNode.wake_loop`). Not ``spin_until_future_complete``, which
+would run a slice's callbacks back to back in C++: in rclpy 7.1.6 every call of it leaks 32
+bytes (the done-callback it creates is a pybind11 function whose record object pybind11 < 3.0.3
+never frees), 55 MB an hour at the plant's 500 slices a second; ``spin_once`` creates none, and
+costs less per slice but a return to Python per callback (issue 9). ``spin()`` stalls in this
+rclpy (see ``ros2_conventions.md``). Periodic work that must be on time —
 the plant's 2 ms tick, the controller's staleness check — is a *deadline* the loop keeps
 (:meth:`SuiteNode.on_deadline`) rather than an rclpy timer, whose extra timer thread costs a
 thread wake-up per period. When the loop ends, the node's :meth:`SuiteNode.on_shutdown` runs
@@ -51,7 +54,6 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
-from rclpy.task import Future
 from rclpy.utilities import ok, try_shutdown
 
 from barrel_ros.core import contract
@@ -449,7 +451,11 @@ class SuiteNode(Node):
     #: Steady-clock time [s, ``time.monotonic``] at which the spin loop calls
     #: :meth:`on_deadline` (``None``: no deadline).
     deadline: float | None = None
-    _wake: Future | None = None
+    #: :func:`spin_slice` is spinning (in the thread :attr:`_spin_thread`); :meth:`wake_loop`
+    #: then sets :attr:`_woken`.
+    _spinning: bool = False
+    _spin_thread: int = 0
+    _woken: bool = False
     _polled: tuple[Subscription, ...] = ()
     #: Nodes whose start-up readiness :meth:`peers_pending` waits for (:meth:`watch_peers`).
     peers: frozenset[str] = frozenset()
@@ -587,10 +593,20 @@ class SuiteNode(Node):
         self.wake_loop()
 
     def wake_loop(self) -> None:
-        """End the current spin slice early (a new :attr:`deadline`, or finishing)."""
-        wake = self._wake
-        if wake is not None and not wake.done():
-            wake.set_result(None)
+        """End the current spin slice early (a new :attr:`deadline`, or finishing).
+
+        From a callback the slice ends when the callback returns. From another thread a no-op
+        task is queued, which ends the executor's wait at once (``spin_once`` returns after any
+        task or callback). Outside a slice (in :meth:`on_deadline`) there is nothing to end: the
+        loop looks at the deadline and the exit status before it spins again.
+        """
+        if not self._spinning:
+            return
+        self._woken = True
+        if threading.get_ident() != self._spin_thread:
+            executor = self.executor
+            if executor is not None:
+                executor.create_task(_no_task)
 
     def on_deadline(self, now: float) -> None:
         """Called by the spin loop once ``time.monotonic()`` reached :attr:`deadline`.
@@ -644,6 +660,10 @@ class SuiteNode(Node):
 
 def _no_callback(_data: bytes) -> None:
     """The callback of a polled subscription (never dispatched)."""
+
+
+def _no_task() -> None:
+    """A task that does nothing: queued by :meth:`SuiteNode.wake_loop` to end a slice."""
 
 
 def take_all(sub: Subscription) -> list[tuple[bytes, dict[str, Any]]]:
@@ -885,7 +905,9 @@ def spin_slice(executor: Any, node: SuiteNode, poll: float) -> None:
     """Run callbacks for up to ``poll`` seconds, then keep the node's deadline if it is due.
 
     The slice ends early at :attr:`SuiteNode.deadline` or when the node calls
-    :meth:`SuiteNode.wake_loop` (``finish`` does).
+    :meth:`SuiteNode.wake_loop` (``finish`` does). On the EventsExecutor it is a series of
+    ``spin_once`` calls (each returns after one callback, or at the slice's end): no
+    ``spin_until_future_complete``, which leaks 32 bytes a call in rclpy 7.1.6 (issue 9).
     """
     now = time.monotonic()
     deadline = node.deadline
@@ -896,10 +918,21 @@ def spin_slice(executor: Any, node: SuiteNode, poll: float) -> None:
     if isinstance(executor, SingleThreadedExecutor):
         executor.spin_once(timeout_sec=timeout)
     else:
-        wake: Future = Future()
-        node._wake = wake
-        executor.spin_until_future_complete(wake, timeout_sec=timeout)
-        node._wake = None
+        end = now + timeout
+        spin_once = executor.spin_once
+        node._woken = False
+        node._spin_thread = threading.get_ident()
+        node._spinning = True
+        try:
+            while True:
+                spin_once(timeout_sec=timeout)
+                if node._woken:
+                    break
+                timeout = end - time.monotonic()
+                if timeout <= 0.0:
+                    break
+        finally:
+            node._spinning = False
     deadline = node.deadline
     if deadline is not None:
         now = time.monotonic()
