@@ -53,7 +53,7 @@ def controlled_run(procs: Processes, ros_env: dict[str, str], tmp_path: Path
                    ) -> tuple[Path, Path, subprocess.Popen[str], subprocess.Popen[str]]:
     bag = tmp_path / 'bag'
     proc = launch(procs, '--hil', '--domain', ros_env['ROS_DOMAIN_ID'], '--discovery',
-                  'LOCALHOST', '--hil-timeout', '60', '--duration', '30', '--bag', str(bag),
+                  'LOCALHOST', '--hil-timeout', '60', '--duration', '90', '--bag', str(bag),
                   '--no-summary')
     wait_for(lambda: 'waiting up to' in procs.output('launch') or proc.poll() is not None, 60,
              'the launch script to wait for the rig')
