@@ -1,7 +1,7 @@
 """Soak the node suite in real time: every node's memory over time, and the loop minute by minute.
 
 Runs ``scripts/barrel_launch --mode realtime --trajectory sine --duration SECONDS`` (the five
-processes, a sine as long as the run) on a ROS domain of its own, and meanwhile
+processes, a sine as long as the run) on a free ROS domain in 150–230, and meanwhile
 
 * samples every node's resident set size (``VmRSS``) every ``--sample-period`` seconds and its
   CPU time; reported per node: RSS at the start (after ``--warmup`` seconds) and at the end, the
@@ -35,6 +35,7 @@ import json
 import os
 import shutil
 import signal
+import subprocess
 import sys
 import tempfile
 import time
@@ -47,20 +48,22 @@ import numpy.typing as npt
 from suite_run import (  # bench/, the script's directory, is first on sys.path
     CLK,
     NODES,
+    ROOT,
     TS,
     LatencyLog,
     cpu_ticks,
+    free_domain,
     launch_realtime,
     node_pids,
     probe_params,
-    random_domain,
     read_latency_log,
     rss_kib,
     stats_ms,
     wait_start,
 )
 
-#: Soak runs keep off 10–100, the range the tests and barrel_launch pick from.
+#: Soak runs keep off 10–100, the range the tests and barrel_launch pick from (a free domain in
+#: this range, found by the suite's ``free_domain``, and locked by barrel_launch).
 DOMAINS = (150, 230)
 #: The issue-9 target: no node's RSS grows more than this [MB per hour].
 TARGET_MB_PER_H = 2.0
@@ -293,14 +296,14 @@ def _workdir(keep: Path | None) -> Iterator[Path]:
 def soak(duration: float, warmup: float, period: float, launch_args: list[str], probe: bool,
          work: Path) -> dict[str, Any]:
     """Run the suite for ``duration`` seconds and measure it (see the module docstring)."""
-    domain = random_domain(*DOMAINS)
+    domain = free_domain(*DOMAINS)
     os.environ['ROS_DOMAIN_ID'] = str(domain)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     listener = DiagnosticsListener()
     bag = work / 'soak'
     logs = Path(f'{bag}.logs')
     params, lat_file = probe_params(work) if probe else (None, None)
-    proc = launch_realtime(bag, duration, domain, launch_args, params)
+    proc = launch_realtime(bag, duration, launch_args, params, domain)
     series = Series()
     try:
         wait_start(proc, logs / 'plant.log', 180)
@@ -366,6 +369,26 @@ def soak(duration: float, warmup: float, period: float, launch_args: list[str], 
     return result
 
 
+def code_version() -> dict[str, Any]:
+    """The checkout: commit, files changed since, and installed files that differ from it."""
+    def git(*args: str) -> str:
+        try:
+            return subprocess.run(['git', '-C', str(ROOT), *args], capture_output=True,
+                                  text=True, check=False, timeout=10).stdout
+        except (OSError, subprocess.SubprocessError):
+            return ''
+
+    changed = [line[3:] for line in git('status', '--porcelain').splitlines() if line[3:]]
+    import barrel_ros  # noqa: PLC0415 - the installed package the nodes run from
+
+    installed = Path(barrel_ros.__file__).parent
+    differ = sorted(str(f.relative_to(installed.parent)) for f in installed.rglob('*.py')
+                    if not (ROOT / f.relative_to(installed.parent)).is_file()
+                    or (ROOT / f.relative_to(installed.parent)).read_bytes() != f.read_bytes())
+    return {'commit': git('rev-parse', 'HEAD').strip(), 'changed_files': changed,
+            'installed_package': str(installed), 'installed_files_differing': differ}
+
+
 def meets_target(nodes: dict[str, Any]) -> bool:
     """Whether every node's RSS slope is within :data:`TARGET_MB_PER_H`.
 
@@ -404,6 +427,7 @@ def main(argv: list[str] | None = None) -> int:
         run = soak(args.duration, args.warmup, args.sample_period, launch_args, args.probe, work)
     report = {
         'machine': {'cpus': os.cpu_count(), 'load_avg_1m_at_end': os.getloadavg()[0]},
+        'code': code_version(),
         'settings': {'duration_s': args.duration, 'warmup_s': args.warmup,
                      'sample_period_s': args.sample_period, 'trajectory': 'sine',
                      'probe': args.probe,

@@ -39,10 +39,8 @@ from suite_run import (  # bench/, the script's directory, is first on sys.path
     launch_realtime,
     node_pids,
     probe_params,
-    random_domain,
     read_latency_log,
     stats_ms,
-    suite_env,
     wait_start,
 )
 
@@ -67,7 +65,7 @@ def realtime(duration: float, work: Path, launch_args: list[str]) -> dict[str, A
     bag = work / 'realtime'
     params, lat_file = probe_params(work)
     logs = Path(f'{bag}.logs')
-    proc = launch_realtime(bag, duration, random_domain(), launch_args, params)
+    proc = launch_realtime(bag, duration, launch_args, params)
     wait_start(proc, logs / 'plant.log', 120)
     time.sleep(min(1.0, duration / 10))
     pids = node_pids(logs)
@@ -104,12 +102,10 @@ def lockstep(duration: float, work: Path, launch_args: list[str]) -> dict[str, A
     """Run the suite in lockstep and measure its throughput."""
     bag = work / 'lockstep'
     wall0 = time.monotonic()
-    domain = random_domain()
     rc = subprocess.run(
         ['bash', str(LAUNCH), '--mode', 'lockstep', '--trajectory', 'sine', '--duration',
-         str(duration), '--bag', str(bag), '--domain', str(domain), '--no-summary',
-         *launch_args],
-        env=suite_env(domain), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+         str(duration), '--bag', str(bag), '--no-summary', *launch_args],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         start_new_session=True, check=False, timeout=duration * 20 + 120).returncode
     total = time.monotonic() - wall0
     ev = _plant_events(Path(f'{bag}.logs') / 'plant.log')

@@ -1,8 +1,8 @@
 """What the suite benchmarks share: start a real-time run, find its nodes, read the plant's probe.
 
 Used by ``bench/suite_realtime.py`` and ``bench/soak.py``. A run is ``scripts/barrel_launch
---mode realtime`` on a ROS domain chosen here (and passed with ``--domain``, since the launch
-script picks its own otherwise), isolated on localhost. The plant's latency probe
+--mode realtime``, isolated on localhost, on a free domain the launch script picks and locks (or
+on one given, see :func:`free_domain`). The plant's latency probe
 (``latency_log``) stamps each sample's publication and each valve command's arrival and matches
 them through ``/barrel/controller/state``; it writes its log when the plant shuts down.
 """
@@ -28,9 +28,33 @@ TS = 0.002
 CLK = os.sysconf('SC_CLK_TCK')
 
 
-def random_domain(low: int = 10, high: int = 100) -> int:
-    """A random ROS domain id in ``[low, high]`` (barrel_launch accepts 0–232)."""
-    return random.randint(low, high)
+def installed_prefix() -> Path:
+    """The ament prefix of the installed suite, as barrel_launch finds it (else ``.venv``)."""
+    from ament_index_python.packages import (  # noqa: PLC0415
+        PackageNotFoundError,
+        get_package_prefix,
+    )
+
+    try:
+        return Path(get_package_prefix('barrel_ros'))
+    except (PackageNotFoundError, OSError):  # not found, or no AMENT_PREFIX_PATH
+        return ROOT / '.venv'
+
+
+def free_domain(low: int, high: int) -> int:
+    """A ROS domain id in ``[low, high]`` on which no node is seen (the suite's ``free_domain``).
+
+    Raises:
+        RuntimeError: If ``free_domain`` finds none.
+    """
+    env = suite_env(random.randint(low, high))
+    proc = subprocess.run([str(installed_prefix() / 'lib' / 'barrel_ros' / 'free_domain'),
+                           '--candidates', f'{low}-{high}', '--listen', '0.5'], env=env,
+                          capture_output=True, text=True, timeout=120, check=False)
+    if proc.returncode != 0:
+        msg = f'free_domain found no free domain in {low}-{high}: {proc.stderr.strip()}'
+        raise RuntimeError(msg)
+    return int(proc.stdout.split()[-1])
 
 
 def suite_env(domain: int) -> dict[str, str]:
@@ -119,16 +143,26 @@ def probe_params(work: Path) -> tuple[Path, Path]:
     return params, lat_file
 
 
-def launch_realtime(bag: Path, duration: float, domain: int, launch_args: list[str],
-                    params: Path | None = None) -> subprocess.Popen[bytes]:
-    """Start ``barrel_launch`` in real time (sine trajectory) in its own session."""
+def launch_realtime(bag: Path, duration: float, launch_args: list[str],
+                    params: Path | None = None,
+                    domain: int | None = None) -> subprocess.Popen[bytes]:
+    """Start ``barrel_launch`` in real time (sine trajectory) in its own session.
+
+    Args:
+        bag: Bag to record (its logs go to ``<bag>.logs``).
+        duration: Run length [s].
+        launch_args: Further ``barrel_launch`` options.
+        params: Extra parameter file (``--params-file``).
+        domain: ``--domain`` (None: barrel_launch picks a free one in 10–100).
+    """
     extra = ['--params-file', str(params)] if params is not None else []
+    if domain is not None:
+        extra += ['--domain', str(domain)]
+    env = dict(os.environ) if domain is None else suite_env(domain)
     return subprocess.Popen(
         ['bash', str(LAUNCH), '--mode', 'realtime', '--trajectory', 'sine', '--duration',
-         str(duration), '--bag', str(bag), '--domain', str(domain), *extra, '--no-summary',
-         *launch_args],
-        env=suite_env(domain), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        start_new_session=True)
+         str(duration), '--bag', str(bag), *extra, '--no-summary', *launch_args],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
 
 
 @dataclasses.dataclass(frozen=True)
