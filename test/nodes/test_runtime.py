@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import sys
+import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from typing import Any
 
 import pytest
 import rclpy
@@ -86,3 +89,113 @@ def test_control_path_readers_are_best_effort_in_real_time_and_reliable_in_locks
     # the writers keep the contract's reliability (a best-effort writer would lose the recorder)
     assert runtime.publisher_qos(contract.ESTIMATE, False).reliability == \
         ReliabilityPolicy.RELIABLE
+
+
+class _FakeExecutor:
+    """Stands in for the EventsExecutor: each ``spin_once`` runs the next scripted action and
+    moves the fake clock on by ``step`` (or to the end of the timeout)."""
+
+    def __init__(self, clock: list[float], actions: list[Callable[[], None] | None],
+                 step: float) -> None:
+        self.clock = clock
+        self.actions = actions
+        self.step = step
+        self.timeouts: list[float] = []
+        self.tasks: list[Callable[[], None]] = []
+
+    def add_node(self, _node: object) -> bool:
+        return True
+
+    def remove_node(self, _node: object) -> None:
+        pass
+
+    def wake(self) -> None:
+        pass
+
+    def spin_once(self, timeout_sec: float) -> None:
+        self.timeouts.append(timeout_sec)
+        self.clock[0] += min(self.step, timeout_sec)
+        action = self.actions.pop(0) if self.actions else None
+        if action is not None:
+            action()
+
+    def create_task(self, callback: Callable[[], None]) -> None:
+        self.tasks.append(callback)
+
+
+@pytest.fixture
+def fake_clock(monkeypatch: pytest.MonkeyPatch) -> list[float]:
+    clock = [1000.0]
+    monkeypatch.setattr(runtime.time, 'monotonic', lambda: clock[0])
+    return clock
+
+
+def test_a_slice_spins_until_its_time_is_up_or_a_callback_wakes_the_loop(
+        context: Context, fake_clock: list[float]) -> None:
+    node = runtime.SuiteNode('runtime_slice_probe', context=context)
+    try:
+        executor = _FakeExecutor(fake_clock, [], step=0.01)
+        runtime.spin_slice(executor, node, 0.05)
+        assert executor.timeouts == pytest.approx([0.05, 0.04, 0.03, 0.02, 0.01])
+        executor = _FakeExecutor(fake_clock, [None, node.wake_loop, None], step=0.001)
+        runtime.spin_slice(executor, node, 0.05)
+        assert len(executor.timeouts) == 2
+        assert executor.tasks == []  # woken from the spinning thread: no task needed
+        node.wake_loop()  # outside a slice: nothing to end, the next slice is whole
+        executor = _FakeExecutor(fake_clock, [], step=0.02)
+        runtime.spin_slice(executor, node, 0.05)
+        assert len(executor.timeouts) == 3
+    finally:
+        node.destroy_node()
+
+
+def test_a_wake_from_another_thread_queues_a_task_that_ends_the_wait(
+        context: Context, fake_clock: list[float]) -> None:
+    node = runtime.SuiteNode('runtime_wake_probe', context=context)
+    try:
+        def wake_from_a_thread() -> None:
+            thread = threading.Thread(target=node.wake_loop)
+            thread.start()
+            thread.join()
+
+        executor = _FakeExecutor(fake_clock, [wake_from_a_thread], step=0.001)
+        node.executor = executor  # type: ignore[assignment]
+        runtime.spin_slice(executor, node, 0.05)
+        assert len(executor.timeouts) == 1
+        assert len(executor.tasks) == 1
+    finally:
+        node.destroy_node()
+
+
+class _Capture:
+    """A future-like object that keeps the done-callback the executor registers on it."""
+
+    def __init__(self) -> None:
+        self.callbacks: list[Any] = []
+
+    def add_done_callback(self, callback: Any) -> None:
+        self.callbacks.append(callback)
+
+    def remove_done_callback(self, _callback: Any) -> bool:
+        return True
+
+
+def test_spin_slices_leave_no_pybind11_function_records_behind(context: Context) -> None:
+    # Issue 9: every spin_until_future_complete creates a pybind11 function for its
+    # done-callback, and pybind11 < 3.0.3 never frees the function's record object (24 bytes)
+    # nor drops its reference to the record type: the type's reference count counts them.
+    node = runtime.SuiteNode('runtime_leak_probe', context=context)
+    executor = EventsExecutor(context=context)
+    executor.add_node(node)
+    try:
+        capture = _Capture()
+        executor.spin_until_future_complete(capture, timeout_sec=0.0)
+        record_type = type(capture.callbacks[0].__self__)
+        capture.callbacks.clear()
+        before = sys.getrefcount(record_type)
+        for _ in range(1000):
+            runtime.spin_slice(executor, node, 0.0)
+        assert sys.getrefcount(record_type) == before
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
