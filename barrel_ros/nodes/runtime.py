@@ -1073,8 +1073,8 @@ class SampleSlots:
     back is a *stream break* (a restarted writer, or a stray sample far ahead that was closed):
     the table accepts the samples from there on again (counted in :attr:`resets`), so a single
     sample far ahead can never make every later sample look old; when the table is full, the
-    entry farthest from the latest closed sample is dropped (a stray far away, never the live
-    stream). A second message for a slot already filled is
+    entry farthest from the message being stored is dropped (a stray far away, or a sample
+    left incomplete long ago; never the live stream's next samples). A second message for a slot already filled is
     a conflict (two writers disagree about sample k): the first is kept, the sample is marked
     in :attr:`conflicted` (the node treats it as invalid) and counted in :attr:`conflicts`.
 
@@ -1113,10 +1113,11 @@ class SampleSlots:
         entry = self.pending.get(k)
         if entry is None:
             if len(self.pending) >= self.buffer:
-                # the entry farthest from the live stream goes: stray samples far ahead that
-                # never complete must not push out the samples being joined
-                done = self.done
-                del self.pending[max(self.pending, key=lambda i: abs(i - done))]
+                # the entry farthest from this message goes (the older of two as far): what
+                # arrives is the live stream almost always, so strays far ahead that never
+                # complete, and samples left incomplete long ago (estimates from before the
+                # first reference), go first; never the references published just ahead
+                del self.pending[max(self.pending, key=lambda i: (abs(i - k), -i))]
             entry = self.pending[k] = [None] * self.width
         elif entry[slot] is not None:
             self.conflicts += 1

@@ -83,3 +83,32 @@ def test_a_stray_sample_far_ahead_that_completes_costs_the_live_stream_nothing()
         joined += entry[_REF] is not None
         slots.close(k)
     assert joined == 400, f'only {joined} of 400 live samples found their reference'
+
+
+def test_estimates_from_before_the_first_reference_do_not_starve_the_run() -> None:
+    """HIL: the observer estimates the rig's stream for a second before the trajectory starts
+    (the controller keeps them: their reference may still come); the trajectory's first burst
+    (21 references) then arrives before the estimate of its first sample.
+
+    Evicting the entry farthest from the latest *closed* sample (none yet) evicted each new
+    entry in turn: the burst's references pushed each other out, no sample ever completed, and
+    the controller never commanded (a 2.4 s HIL run, CI, 2026-12-15).
+    """
+    slots = SampleSlots(3, 64)
+    for k in range(500):  # estimates, no reference yet: the run has not begun
+        slots.put(k, _EST, 'est')
+    published = 519
+    for i in range(500, 521):  # the first burst, ahead of its estimates
+        slots.put(i, _REF, 'ref')
+    joined = 0
+    for k in range(500, 1500):
+        if published - k < 10:
+            for i in range(published + 1, k + 21):
+                slots.put(i, _REF, 'ref')
+            published = k + 20
+        entry = slots.put(k, _EST, 'est')
+        assert entry is not None
+        if entry[_REF] is not None:
+            joined += 1
+            slots.close(k)
+    assert joined == 1000, f'only {joined} of 1000 samples found their reference'

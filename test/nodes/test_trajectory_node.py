@@ -79,10 +79,13 @@ def test_references_go_out_ahead_of_their_samples_with_planned_stamps(
     stamps = data['stamps']
     assert isinstance(stamps, dict)
     k0 = index[0]
+    # planned: an encoder stamp the node had seen + the samples in between × Ts, to the
+    # nanosecond (compared with that stamp, not with the stand-in's own, jittery, clock)
+    seen = {int(k): int(v) for k, v in stamps.items()}
+    ts_ns = 2_000_000
     for k, _, stamp in refs[:200]:
-        actual = stamps.get(str(k))
-        if actual is not None:  # planned vs the stand-in's own clock: within its jitter
-            assert abs(stamp - actual) < 0.02 * 1e9, (k, stamp - actual)
+        assert any(seen[j] + (k - j) * ts_ns == stamp for j in range(max(0, k - 40), k + 1)
+                   if j in seen), (k, stamp)
         assert stamp >= stamps[str(k0)]
 
 
