@@ -70,8 +70,14 @@ from barrel_ros.core.control.trajectory import Reference
 from barrel_ros.core.errors import SignalError
 from barrel_ros.core.loop import nominal_plant
 from barrel_ros.nodes import conversions as cv
-from barrel_ros.nodes import runtime, wire
-from barrel_ros.nodes.runtime import ERROR, OK, WARN
+from barrel_ros.nodes import wire
+from barrel_ros.nodes.runtime.diagnostics import ERROR, OK, WARN, Diagnostics
+from barrel_ros.nodes.runtime.exits import StartupError
+from barrel_ros.nodes.runtime.join import SampleSlots
+from barrel_ros.nodes.runtime.loop import run
+from barrel_ros.nodes.runtime.params import declare_common, declare_section
+from barrel_ros.nodes.runtime.qos import publisher_qos, reader_qos
+from barrel_ros.nodes.runtime.suite_node import SuiteNode
 
 USAGE = """usage: controller [--ros-args --params-file FILE -p name:=value ...]
 
@@ -91,20 +97,20 @@ FAIL_SAFE_ACK = 0.5
 _EST_FIELDS = len(contract.ESTIMATE.fields)
 
 
-class ControllerNode(runtime.SuiteNode):
+class ControllerNode(SuiteNode):
     """The controller node (see the module docstring)."""
 
     def __init__(self) -> None:
         super().__init__('controller')
-        c = runtime.declare_common(self)
+        c = declare_common(self)
         self.common = c
-        self.safety = GuardParams(**runtime.declare_section(self, GuardParams, 'safety'))
+        self.safety = GuardParams(**declare_section(self, GuardParams, 'safety'))
         s = self.safety
         if not s.soft_min_angle < s.soft_max_angle < c.rig.linkage.angle_max:
             msg = (f'controller: need 0 ≤ safety.soft_min_angle ({s.soft_min_angle:g}) < '
                    f'safety.soft_max_angle ({s.soft_max_angle:g}) < the end stop '
                    f'linkage.angle_max ({c.rig.linkage.angle_max:g}) rad')
-            raise runtime.StartupError(msg)
+            raise StartupError(msg)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter('always')
             preset = load_preset(c.preset, plant=nominal_plant(c.rig))
@@ -128,7 +134,7 @@ class ControllerNode(runtime.SuiteNode):
         self._last_referenced = -1  # the latest sample controlled with its reference
         self.undecodable = 0
         # the two inputs of a sample, plus the verdict of its sensor check
-        self._slots = runtime.SampleSlots(3, BUFFER)
+        self._slots = SampleSlots(3, BUFFER)
         self.commands = 0
         self.zero_commands = 0
         self.soft_limited = 0
@@ -136,18 +142,18 @@ class ControllerNode(runtime.SuiteNode):
         self._state = wire.NamedVectorEncoder(contract.CONTROLLER_STATE.field_names)
         self.pub_cmd = self.create_publisher(
             Float64, contract.VALVE_COMMAND.name,
-            runtime.publisher_qos(contract.VALVE_COMMAND, self.lockstep))
+            publisher_qos(contract.VALVE_COMMAND, self.lockstep))
         self.pub_state = self.create_publisher(
             JointState, contract.CONTROLLER_STATE.name,
-            runtime.publisher_qos(contract.CONTROLLER_STATE, self.lockstep))
+            publisher_qos(contract.CONTROLLER_STATE, self.lockstep))
         subs = []
         # The references arrive in bursts, up to 50 samples ahead (the trajectory's preview):
         # the reader keeps a join buffer's worth, so a burst never overwrites one unread.
         for topic, slot in ((contract.REFERENCE, _REF), (contract.ESTIMATE, _EST)):
             subs.append((topic, self.create_subscription(
                 JointState, topic.name, self._slot_callback(slot),
-                runtime.reader_qos(topic, self.lockstep, depth=BUFFER), raw=True)))
-        self.diag = runtime.Diagnostics(self, 'barrel_ros/controller')
+                reader_qos(topic, self.lockstep, depth=BUFFER), raw=True)))
+        self.diag = Diagnostics(self, 'barrel_ros/controller')
         self.setup_links(self.diag, [(contract.VALVE_COMMAND, self.pub_cmd),
                                      (contract.CONTROLLER_STATE, self.pub_state)], subs)
         self.diag.refresh = self._refresh
@@ -371,7 +377,7 @@ class ControllerNode(runtime.SuiteNode):
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``controller`` executable."""
-    return runtime.run(ControllerNode, usage=USAGE, argv=argv)
+    return run(ControllerNode, usage=USAGE, argv=argv)
 
 
 if __name__ == '__main__':

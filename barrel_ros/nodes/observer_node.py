@@ -32,8 +32,13 @@ from barrel_ros.core.control.presets import load_preset
 from barrel_ros.core.control.safety import GuardParams, SampleLimits, StreamGuard, Verdict
 from barrel_ros.core.loop import nominal_plant
 from barrel_ros.nodes import conversions as cv
-from barrel_ros.nodes import runtime, wire
-from barrel_ros.nodes.runtime import ERROR, OK, WARN
+from barrel_ros.nodes import wire
+from barrel_ros.nodes.runtime.diagnostics import ERROR, OK, WARN, Diagnostics
+from barrel_ros.nodes.runtime.join import SampleSlots
+from barrel_ros.nodes.runtime.loop import run
+from barrel_ros.nodes.runtime.params import declare_common, declare_section
+from barrel_ros.nodes.runtime.qos import publisher_qos, reader_qos
+from barrel_ros.nodes.runtime.suite_node import SuiteNode
 
 USAGE = """usage: observer [--ros-args --params-file FILE -p name:=value ...]
 
@@ -50,14 +55,14 @@ BUFFER = 64
 _TOPICS = (contract.ENCODER.name, contract.PRESSURE_A.name, contract.PRESSURE_B.name)
 
 
-class ObserverNode(runtime.SuiteNode):
+class ObserverNode(SuiteNode):
     """The observer node (see the module docstring)."""
 
     def __init__(self) -> None:
         super().__init__('observer')
-        c = runtime.declare_common(self)
+        c = declare_common(self)
         self.common = c
-        guard = GuardParams(**runtime.declare_section(self, GuardParams, 'safety'))
+        guard = GuardParams(**declare_section(self, GuardParams, 'safety'))
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter('always')
             preset = load_preset(c.preset, plant=nominal_plant(c.rig))
@@ -68,23 +73,23 @@ class ObserverNode(runtime.SuiteNode):
         self.guard = StreamGuard(guard.stale_periods, c.sample_period,
                                  SampleLimits.for_rig(c.rig, guard))
         self.atm = c.atmospheric
-        self._slots = runtime.SampleSlots(3, BUFFER)
+        self._slots = SampleSlots(3, BUFFER)
         self.estimates = 0
         self.restarts = 0
         self.undecodable = 0
         self._est = wire.NamedVectorEncoder(contract.ESTIMATE.field_names)
         self.pub = self.create_publisher(
             JointState, contract.ESTIMATE.name,
-            runtime.publisher_qos(contract.ESTIMATE, c.mode == 'lockstep'))
+            publisher_qos(contract.ESTIMATE, c.mode == 'lockstep'))
         inputs: tuple[tuple[contract.Topic, type, Callable[[bytes], Fields]], ...] = (
             (contract.ENCODER, JointState, cv.decode_joint_positions),
             (contract.PRESSURE_A, FluidPressure, cv.decode_fluid_pressure),
             (contract.PRESSURE_B, FluidPressure, cv.decode_fluid_pressure))
         subs = [(topic, self.create_subscription(
             mtype, topic.name, self._slot_callback(slot, decode),
-            runtime.reader_qos(topic, self.lockstep),
+            reader_qos(topic, self.lockstep),
             raw=True)) for slot, (topic, mtype, decode) in enumerate(inputs)]
-        self.diag = runtime.Diagnostics(self, 'barrel_ros/observer')
+        self.diag = Diagnostics(self, 'barrel_ros/observer')
         self.setup_links(self.diag, [(contract.ESTIMATE, self.pub)], subs)
         self.diag.refresh = self._refresh
         self.diag.set(OK, f'preset {preset.name}: waiting for samples', publish_now=True)
@@ -186,7 +191,7 @@ class ObserverNode(runtime.SuiteNode):
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``observer`` executable."""
-    return runtime.run(ObserverNode, usage=USAGE, argv=argv)
+    return run(ObserverNode, usage=USAGE, argv=argv)
 
 
 if __name__ == '__main__':

@@ -53,8 +53,19 @@ from barrel_ros.core.control.trajectory import make_trajectory
 from barrel_ros.core.loop import RunConfig
 from barrel_ros.core.rig.plant import Measurement, RigEmulator
 from barrel_ros.nodes import conversions as cv
-from barrel_ros.nodes import runtime, wire
-from barrel_ros.nodes.runtime import ERROR, OK, WARN
+from barrel_ros.nodes import wire
+from barrel_ros.nodes.runtime.diagnostics import ERROR, OK, WARN, Diagnostics
+from barrel_ros.nodes.runtime.exits import EXIT_CONFIG, EXIT_FAILURE, EXIT_OK
+from barrel_ros.nodes.runtime.loop import run
+from barrel_ros.nodes.runtime.params import (
+    declare_bool,
+    declare_common,
+    declare_section,
+    declare_string,
+)
+from barrel_ros.nodes.runtime.polled import take_all
+from barrel_ros.nodes.runtime.qos import publisher_qos, reader_qos, sample_qos
+from barrel_ros.nodes.runtime.suite_node import SuiteNode
 
 _DEG = math.pi / 180.0
 
@@ -101,19 +112,19 @@ class PlantSettings:
                                      '/diagnostics period')
 
 
-class PlantNode(runtime.SuiteNode):
+class PlantNode(SuiteNode):
     """The emulator node (see the module docstring)."""
 
     def __init__(self) -> None:
         super().__init__('plant')
-        self.common = runtime.declare_common(self)
-        s = PlantSettings(**runtime.declare_section(self, PlantSettings))
+        self.common = declare_common(self)
+        s = PlantSettings(**declare_section(self, PlantSettings))
         self.settings = s
-        self.from_run_config = runtime.declare_bool(
+        self.from_run_config = declare_bool(
             self, 'initial_angle_from_run_config', True,
             'Wait for /barrel/run_config and start where its trajectory starts, for its '
             'duration (false: initial_angle and duration parameters)')
-        self.latency_log = runtime.declare_string(
+        self.latency_log = declare_string(
             self, 'latency_log', '',
             "Benchmark: write per-sample loop latency and tick times to this JSON file ('' = off)")
         c = self.common
@@ -131,30 +142,30 @@ class PlantNode(runtime.SuiteNode):
         self._clock_msg = ClockMsg()
         self.pub_enc = self.create_publisher(
             JointState, contract.ENCODER.name,
-            runtime.publisher_qos(contract.ENCODER, self.lockstep))
+            publisher_qos(contract.ENCODER, self.lockstep))
         self.pub_pa = self.create_publisher(
             FluidPressure, contract.PRESSURE_A.name,
-            runtime.publisher_qos(contract.PRESSURE_A, self.lockstep))
+            publisher_qos(contract.PRESSURE_A, self.lockstep))
         self.pub_pb = self.create_publisher(
             FluidPressure, contract.PRESSURE_B.name,
-            runtime.publisher_qos(contract.PRESSURE_B, self.lockstep))
+            publisher_qos(contract.PRESSURE_B, self.lockstep))
         self.pub_truth = self.create_publisher(
             JointState, contract.GROUND_TRUTH.name,
-            runtime.publisher_qos(contract.GROUND_TRUTH, self.lockstep))
+            publisher_qos(contract.GROUND_TRUTH, self.lockstep))
         self.pub_clock = self.create_publisher(ClockMsg, contract.CLOCK.name,
-                                               runtime.sample_qos(contract.CLOCK)) \
+                                               sample_qos(contract.CLOCK)) \
             if self.lockstep else None
         # Real time: the tick samples the latest command, as the rig's I/O loop does, so a
         # command never wakes the plant; lockstep: the command is what advances the plant.
         self.sub_cmd = self.create_subscription(
             Float64, contract.VALVE_COMMAND.name, self._on_command,
-            runtime.sample_qos(contract.VALVE_COMMAND), raw=True) if self.lockstep else \
+            sample_qos(contract.VALVE_COMMAND), raw=True) if self.lockstep else \
             self.create_polled_subscription(Float64, contract.VALVE_COMMAND.name,
-                                            runtime.reader_qos(contract.VALVE_COMMAND, False))
+                                            reader_qos(contract.VALVE_COMMAND, False))
         sub_cfg = self.create_subscription(String, contract.RUN_CONFIG.name,
                                            self._on_run_config,
-                                           runtime.sample_qos(contract.RUN_CONFIG))
-        self.diag = runtime.Diagnostics(self, 'barrel_ros/plant', s.diagnostics_period)
+                                           sample_qos(contract.RUN_CONFIG))
+        self.diag = Diagnostics(self, 'barrel_ros/plant', s.diagnostics_period)
         self.setup_links(self.diag, [(contract.ENCODER, self.pub_enc),
                                      (contract.PRESSURE_A, self.pub_pa),
                                      (contract.PRESSURE_B, self.pub_pb),
@@ -196,7 +207,7 @@ class PlantNode(runtime.SuiteNode):
         self._tick_ns: list[int] = []
         self._sub_state = self.create_polled_subscription(
             JointState, contract.CONTROLLER_STATE.name,
-            runtime.reader_qos(contract.CONTROLLER_STATE, self.lockstep)) \
+            reader_qos(contract.CONTROLLER_STATE, self.lockstep)) \
             if self.latency_log else None
         self.diag.values = {'mode': c.mode, 'seed': str(c.seed)}
         self.diag.refresh = self._update_diag_values
@@ -211,17 +222,17 @@ class PlantNode(runtime.SuiteNode):
             cfg.validate()
             start = make_trajectory(cfg.trajectory, cfg.trajectory_params)
         except (ValueError, TypeError, KeyError) as err:
-            self.finish(runtime.EXIT_CONFIG, f'invalid /barrel/run_config: {err}')
+            self.finish(EXIT_CONFIG, f'invalid /barrel/run_config: {err}')
             return
         if self.common.run_id and cfg.run_id != self.common.run_id:
-            self.finish(runtime.EXIT_FAILURE,
+            self.finish(EXIT_FAILURE,
                         f'a run configuration of another run ({cfg.run_id!r}, not '
                         f'{self.common.run_id!r}) is on ROS_DOMAIN_ID {self.domain_id()}: two '
                         'runs on one domain would mix; stop the other run or use another '
                         'domain')
             return
         if cfg.seed != self.common.seed:
-            self.finish(runtime.EXIT_CONFIG,
+            self.finish(EXIT_CONFIG,
                         f'the run config has seed {cfg.seed} but parameter seed is '
                         f'{self.common.seed}; give both the same value (the /** section)')
             return
@@ -244,7 +255,7 @@ class PlantNode(runtime.SuiteNode):
         if waiting:
             self._matched_at = None
             if now - self._t0 > self.settings.start_timeout:
-                self.finish(runtime.EXIT_FAILURE,
+                self.finish(EXIT_FAILURE,
                             f'start-up timed out after {self.settings.start_timeout:g} s '
                             f'waiting for {waiting}; start the other nodes (or check '
                             'ROS_DOMAIN_ID / ROS_AUTOMATIC_DISCOVERY_RANGE)')
@@ -304,7 +315,7 @@ class PlantNode(runtime.SuiteNode):
         k = self.rig.index
         if self.samples is not None and k + 1 >= self.samples:
             self.awaiting = False
-            self.finish(runtime.EXIT_OK, f'run complete: {self.samples} samples '
+            self.finish(EXIT_OK, f'run complete: {self.samples} samples '
                                          f'({self.samples * self.ts:g} s), '
                                          f'{self.rejected} rejected / {self.clamped} clamped '
                                          f'commands, {self.watchdog_trips} watchdog trips')
@@ -353,10 +364,10 @@ class PlantNode(runtime.SuiteNode):
         self._tick(now)
 
     def _tick(self, now: float) -> None:
-        for data, info in runtime.take_all(self.sub_cmd):
+        for data, info in take_all(self.sub_cmd):
             self._on_command(data, int(info['received_timestamp']))
         if self._sub_state is not None:
-            for data, _ in runtime.take_all(self._sub_state):
+            for data, _ in take_all(self._sub_state):
                 self._on_state(data)
         self.ticks += 1
         if self.latency_log:
@@ -377,7 +388,7 @@ class PlantNode(runtime.SuiteNode):
     def _check_lockstep(self) -> None:
         if self.started and self.awaiting and (
                 time.monotonic() - self._published_at > self.settings.lockstep_timeout):
-            self.finish(runtime.EXIT_FAILURE,
+            self.finish(EXIT_FAILURE,
                         f'lockstep: no valve command for sample {self.rig.index} within '
                         f'{self.settings.lockstep_timeout:g} s; is the controller running? '
                         '(see its log)')
@@ -426,7 +437,7 @@ class PlantNode(runtime.SuiteNode):
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``plant`` executable."""
-    return runtime.run(PlantNode, usage=USAGE, argv=argv)
+    return run(PlantNode, usage=USAGE, argv=argv)
 
 
 if __name__ == '__main__':

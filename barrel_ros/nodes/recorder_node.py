@@ -47,8 +47,12 @@ from barrel_ros.bag.writer import BagWriter
 from barrel_ros.core import contract
 from barrel_ros.core.config import spec
 from barrel_ros.nodes import conversions as cv
-from barrel_ros.nodes import runtime
-from barrel_ros.nodes.runtime import ERROR, OK, WARN
+from barrel_ros.nodes.runtime.diagnostics import ERROR, OK, WARN, Diagnostics
+from barrel_ros.nodes.runtime.exits import EXIT_FAILURE, RunError, StartupError
+from barrel_ros.nodes.runtime.loop import run
+from barrel_ros.nodes.runtime.params import MODES, declare_run_id, declare_section, declare_string
+from barrel_ros.nodes.runtime.polled import take_all
+from barrel_ros.nodes.runtime.suite_node import SuiteNode
 
 USAGE = """usage: recorder --ros-args -p bag:=DIR [-p flush_period:=1.0] [-p batch_period:=0.02]
 
@@ -92,16 +96,16 @@ class RecorderSettings:
                                 'On stop: longest time spent draining')
 
 
-class RecorderNode(runtime.SuiteNode):
+class RecorderNode(SuiteNode):
     """The recorder node (see the module docstring)."""
 
     def __init__(self) -> None:
         super().__init__('recorder')
-        bag = runtime.declare_string(self, 'bag', '', 'Bag directory to create (must not exist)')
+        bag = declare_string(self, 'bag', '', 'Bag directory to create (must not exist)')
         if not bag:
-            raise runtime.StartupError('recorder: parameter "bag" is required: '
+            raise StartupError('recorder: parameter "bag" is required: '
                                        '--ros-args -p bag:=bags/<name>')
-        settings = RecorderSettings(**runtime.declare_section(self, RecorderSettings))
+        settings = RecorderSettings(**declare_section(self, RecorderSettings))
         self.flush_period = settings.flush_period
         self.batch_period = settings.batch_period
         self.drain_quiet = settings.drain_quiet
@@ -110,15 +114,15 @@ class RecorderNode(runtime.SuiteNode):
             self.writer = BagWriter(bag)
             self.writer.open()
         except BagError as err:
-            raise runtime.StartupError(f'recorder: {err}') from err
+            raise StartupError(f'recorder: {err}') from err
         self.bag = bag
         self.received = 0
         self.restamped = 0
         self.dropped = 0
-        self.lockstep = runtime.declare_string(
+        self.lockstep = declare_string(
             self, 'mode', 'realtime', 'Time mode (lockstep: headerless messages get sim time)',
-            choices=runtime.MODES) == 'lockstep'
-        self.run_id = runtime.declare_run_id(self)
+            choices=MODES) == 'lockstep'
+        self.run_id = declare_run_id(self)
         self._last_rx = time.monotonic()
         self._inputs: list[tuple[int, contract.Topic, bool, Any]] = []
         subs = []
@@ -130,7 +134,7 @@ class RecorderNode(runtime.SuiteNode):
             self._inputs.append((order, topic, topic.msgtype in _STAMPED, sub))
             if topic is not contract.DIAGNOSTICS:
                 subs.append((topic, sub))
-        self.diag = runtime.Diagnostics(self, 'barrel_ros/recorder')
+        self.diag = Diagnostics(self, 'barrel_ros/recorder')
         self.setup_links(self.diag, [], subs)
         self.diag.refresh = self._refresh
         self.create_timer(self.flush_period, self._flush,
@@ -158,7 +162,7 @@ class RecorderNode(runtime.SuiteNode):
                 self.dropped += 1
                 self.diag.set(WARN, f'dropped a message on {name} the bag refused ({err})')
             except OSError as err:
-                raise runtime.RunError(f'recorder: cannot write {self.bag}: {err}') from err
+                raise RunError(f'recorder: cannot write {self.bag}: {err}') from err
         self.received += len(batch)
         if any(m[2] != contract.DIAGNOSTICS.name for m in batch):
             self._last_rx = time.monotonic()
@@ -169,7 +173,7 @@ class RecorderNode(runtime.SuiteNode):
         batch: list[tuple[int, int, str, bytes]] = []
         clock_now: int | None = None
         for order, topic, stamped, sub in self._inputs:
-            for data, info in runtime.take_all(sub):
+            for data, info in take_all(sub):
                 stamp = cv.raw_stamp_ns(data) if stamped else None
                 if stamp is not None and not 0 <= stamp <= _MAX_LOG_NS:
                     self.restamped += 1
@@ -205,7 +209,7 @@ class RecorderNode(runtime.SuiteNode):
                       f'on ROS_DOMAIN_ID {self.domain_id()}: two runs on one domain would mix; '
                       'the bag is finalised with what was recorded')
             self.diag.set(ERROR, reason)
-            self.finish(runtime.EXIT_FAILURE, reason)
+            self.finish(EXIT_FAILURE, reason)
 
     def _refresh(self) -> None:
         self.diag.values = {'bag': self.bag, 'messages': str(self.received),
@@ -217,7 +221,7 @@ class RecorderNode(runtime.SuiteNode):
             self.writer.flush()
         except OSError as err:
             self.diag.set(ERROR, f'cannot write {self.bag}: {err}')
-            self.finish(runtime.EXIT_FAILURE, f'recorder: cannot write {self.bag}: {err}')
+            self.finish(EXIT_FAILURE, f'recorder: cannot write {self.bag}: {err}')
 
     def drain(self, executor: Any) -> None:
         """Keep taking messages until DDS has delivered everything that is queued."""
@@ -237,7 +241,7 @@ class RecorderNode(runtime.SuiteNode):
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``recorder`` executable."""
-    return runtime.run(RecorderNode, usage=USAGE, argv=argv)
+    return run(RecorderNode, usage=USAGE, argv=argv)
 
 
 if __name__ == '__main__':

@@ -42,8 +42,18 @@ from barrel_ros.bag.errors import BagError
 from barrel_ros.bag.reader import RawMessage
 from barrel_ros.core import contract
 from barrel_ros.nodes import conversions as cv
-from barrel_ros.nodes import runtime
-from barrel_ros.nodes.runtime import OK, WARN
+from barrel_ros.nodes.runtime.diagnostics import OK, WARN, Diagnostics
+from barrel_ros.nodes.runtime.exits import EXIT_FAILURE, EXIT_OK, StartupError
+from barrel_ros.nodes.runtime.loop import run
+from barrel_ros.nodes.runtime.params import (
+    MODES,
+    declare_bool,
+    declare_number,
+    declare_string,
+    declare_string_list,
+)
+from barrel_ros.nodes.runtime.qos import sample_qos
+from barrel_ros.nodes.runtime.suite_node import SuiteNode
 
 USAGE = """usage: replay [--ros-args -p bag:=PATH -p mode:=realtime|lockstep ...]
 
@@ -103,56 +113,56 @@ def group_samples(messages: list[RawMessage]) -> list[Sample]:
     return groups
 
 
-class ReplayNode(runtime.SuiteNode):
+class ReplayNode(SuiteNode):
     """The replay node (see the module docstring)."""
 
     def __init__(self) -> None:
         super().__init__('replay')
-        self.bag = runtime.declare_string(self, 'bag', '',
+        self.bag = declare_string(self, 'bag', '',
                                           'Bag to replay: rosbag2 MCAP directory or .mcap file')
-        self.mode = runtime.declare_string(
+        self.mode = declare_string(
             self, 'mode', 'realtime', 'realtime (recorded timing) or lockstep (one sample per '
-            'valve command)', choices=runtime.MODES)
-        topics = runtime.declare_string_list(self, 'topics', _SENSORS,
+            'valve command)', choices=MODES)
+        topics = declare_string_list(self, 'topics', _SENSORS,
                                              'Topics to replay (default: the rig sensors)')
-        if runtime.declare_bool(self, 'include_reference', False,
+        if declare_bool(self, 'include_reference', False,
                                 'Also replay /barrel/reference'):
             topics.append(contract.REFERENCE.name)
-        if runtime.declare_bool(self, 'include_run_config', False,
+        if declare_bool(self, 'include_run_config', False,
                                 'Also replay /barrel/run_config (latched)'):
             topics.insert(0, contract.RUN_CONFIG.name)
-        self.rate = float(runtime.declare_number(
+        self.rate = float(declare_number(
             self, 'rate', 1.0, '1', (0.01, 100.0), 'Realtime mode: speed factor (2 = 2× faster)'))
-        self.wait_subs = float(runtime.declare_number(
+        self.wait_subs = float(declare_number(
             self, 'wait_for_subscribers', 10.0, 's', (0.0, 600.0),
             'Wait this long for a matched subscriber on every topic before the first message '
             '(0 = do not wait)'))
-        self.watch_peers(runtime.declare_string_list(
+        self.watch_peers(declare_string_list(
             self, 'wait_for_nodes', [],
             'Before the first message, wait (within wait_for_subscribers) until these suite '
             'nodes report on /diagnostics that all their links are matched (their '
             'suite_nodes must include replay\'s readers)'))
-        self.start_settle = float(runtime.declare_number(
+        self.start_settle = float(declare_number(
             self, 'start_settle', 0.3, 's', (0.0, 60.0),
             'Pause between all links matched and the first message (discovery completes on '
             'both sides)'))
-        self.lockstep_timeout = float(runtime.declare_number(
+        self.lockstep_timeout = float(declare_number(
             self, 'lockstep_timeout', 5.0, 's', (0.01, 600.0),
             'Lockstep: longest wait for the valve command of a sample'))
-        self.publish_clock = runtime.declare_bool(self, 'publish_clock', False,
+        self.publish_clock = declare_bool(self, 'publish_clock', False,
                                                   'Publish /clock at each sample stamp')
-        self.exit_when_done = runtime.declare_bool(self, 'exit_when_done', True,
+        self.exit_when_done = declare_bool(self, 'exit_when_done', True,
                                                    'Exit (status 0) after the last message')
         if not self.bag:
-            raise runtime.StartupError('replay: parameter bag is empty; give -p bag:=PATH')
+            raise StartupError('replay: parameter bag is empty; give -p bag:=PATH')
         self.samples = self._load(topics)
         self.publishers_: dict[str, Any] = {}
         for name in dict.fromkeys(m.topic for s in self.samples for m in s.messages):
             t = contract.topic(name)
             self.publishers_[name] = self.create_publisher(_TYPES[t.msgtype], name,
-                                                           runtime.sample_qos(t))
+                                                           sample_qos(t))
         self.pub_clock = self.create_publisher(ClockMsg, contract.CLOCK.name,
-                                               runtime.sample_qos(contract.CLOCK)) \
+                                               sample_qos(contract.CLOCK)) \
             if self.publish_clock else None
         self.lockstep = self.mode == 'lockstep'
         self.next = 0
@@ -166,8 +176,8 @@ class ReplayNode(runtime.SuiteNode):
         self._clock_msg = ClockMsg()
         self.sub_cmd = self.create_subscription(
             Float64, contract.VALVE_COMMAND.name, self._on_command,
-            runtime.sample_qos(contract.VALVE_COMMAND)) if self.lockstep else None
-        self.diag = runtime.Diagnostics(self, 'barrel_ros/replay')
+            sample_qos(contract.VALVE_COMMAND)) if self.lockstep else None
+        self.diag = Diagnostics(self, 'barrel_ros/replay')
         self.diag.refresh = self._refresh
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
@@ -185,19 +195,19 @@ class ReplayNode(runtime.SuiteNode):
             try:
                 t = contract.topic(name)
             except KeyError as err:
-                raise runtime.StartupError(f'replay: topics: {err}') from err
+                raise StartupError(f'replay: topics: {err}') from err
             if t.msgtype not in _TYPES:
-                raise runtime.StartupError(f'replay: cannot replay {name} ({t.msgtype})')
+                raise StartupError(f'replay: cannot replay {name} ({t.msgtype})')
         try:
             messages = list(raw_messages(self.bag, topics))
         except BagError as err:
-            raise runtime.StartupError(f'replay: {err}') from err
+            raise StartupError(f'replay: {err}') from err
         present = {m.topic for m in messages}
         missing = [t for t in topics if t not in present]
         if not messages or (contract.ENCODER.name in topics
                             and contract.ENCODER.name not in present):
             msg = (f'replay: {self.bag} has none of {missing or topics}: nothing to replay')
-            raise runtime.StartupError(msg)
+            raise StartupError(msg)
         if missing:
             self.get_logger().warning(f'the bag has no {missing}; replaying the rest')
         return group_samples(messages)
@@ -256,7 +266,7 @@ class ReplayNode(runtime.SuiteNode):
             return
         self._publish_group(self.samples[self.next])
         if self.next >= len(self.samples) and self.exit_when_done and not self.lockstep:
-            self.finish(runtime.EXIT_OK, f'replay complete: {self.published} messages')
+            self.finish(EXIT_OK, f'replay complete: {self.published} messages')
 
     def _publish_group(self, sample: Sample) -> None:
         if self.pub_clock is not None and sample.stamp_ns >= 0:
@@ -278,7 +288,7 @@ class ReplayNode(runtime.SuiteNode):
         self.commands += 1
         if self.next >= len(self.samples):
             if self.exit_when_done:
-                self.finish(runtime.EXIT_OK, f'replay complete: {self.published} messages, '
+                self.finish(EXIT_OK, f'replay complete: {self.published} messages, '
                                              f'{self.commands} commands')
             return
         self._publish_next()
@@ -286,7 +296,7 @@ class ReplayNode(runtime.SuiteNode):
 
     def _lockstep_check(self) -> None:
         if time.monotonic() - self._sent_at > self.lockstep_timeout:
-            self.finish(runtime.EXIT_FAILURE,
+            self.finish(EXIT_FAILURE,
                         f'lockstep: no {contract.VALVE_COMMAND.name} within '
                         f'{self.lockstep_timeout:g} s after sample {self.next - 1}')
 
@@ -299,7 +309,7 @@ class ReplayNode(runtime.SuiteNode):
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``replay`` executable."""
-    return runtime.run(ReplayNode, usage=USAGE, argv=argv)
+    return run(ReplayNode, usage=USAGE, argv=argv)
 
 
 if __name__ == '__main__':

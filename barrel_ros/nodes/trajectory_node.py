@@ -56,8 +56,14 @@ from barrel_ros.core.control.trajectory import (
 from barrel_ros.core.errors import ParameterError, TrajectoryError
 from barrel_ros.core.loop import RunConfig
 from barrel_ros.nodes import conversions as cv
-from barrel_ros.nodes import runtime, wire
-from barrel_ros.nodes.runtime import ERROR, OK, WARN
+from barrel_ros.nodes import wire
+from barrel_ros.nodes.runtime.diagnostics import ERROR, OK, WARN, Diagnostics
+from barrel_ros.nodes.runtime.exits import EXIT_FAILURE, EXIT_OK, StartupError
+from barrel_ros.nodes.runtime.loop import run
+from barrel_ros.nodes.runtime.params import declare_bool, declare_common, declare_section
+from barrel_ros.nodes.runtime.polled import take_all
+from barrel_ros.nodes.runtime.qos import LOCKSTEP_DEPTH, publisher_qos, reader_qos, sample_qos
+from barrel_ros.nodes.runtime.suite_node import SuiteNode
 
 USAGE = """usage: trajectory [--ros-args --params-file FILE -p name:=value ...]
 
@@ -95,16 +101,16 @@ class TrajectorySettings:
                                        'clock)')
 
 
-class TrajectoryNode(runtime.SuiteNode):
+class TrajectoryNode(SuiteNode):
     """The reference node (see the module docstring)."""
 
     def __init__(self) -> None:
         super().__init__('trajectory')
-        c = runtime.declare_common(self)
+        c = declare_common(self)
         self.common = c
-        sections = {kind: runtime.declare_section(self, cls, kind)
+        sections = {kind: declare_section(self, cls, kind)
                     for kind, cls in TRAJECTORY_KINDS.items()}
-        self.exit_when_done = runtime.declare_bool(
+        self.exit_when_done = declare_bool(
             self, 'exit_when_done', True,
             "Exit (status 0) once the encoder sample of the run's last sample arrived")
         self.params: dict[str, Any] = {k: list(v) if isinstance(v, tuple) else v
@@ -118,8 +124,8 @@ class TrajectoryNode(runtime.SuiteNode):
         duration = c.duration if c.duration > 0.0 else nominal.duration
         self.samples = round(duration / c.sample_period)
         self.ts = c.sample_period
-        self.settings = TrajectorySettings(**runtime.declare_section(self, TrajectorySettings))
-        guard = GuardParams(**runtime.declare_section(self, GuardParams, 'safety'))
+        self.settings = TrajectorySettings(**declare_section(self, TrajectorySettings))
+        guard = GuardParams(**declare_section(self, GuardParams, 'safety'))
         self.max_jump = guard.stale_periods
         self.confirm = guard.recovery_samples
         self.sample_limits = SampleLimits.for_rig(c.rig, guard)
@@ -128,7 +134,7 @@ class TrajectoryNode(runtime.SuiteNode):
             msg = (f'trajectory: poll_period ({self.settings.poll_period:g} s) must be shorter '
                    f'than preview/2 samples ({self.settings.preview // 2 * self.ts:g} s), or the '
                    'controller would wait for references')
-            raise runtime.StartupError(msg)
+            raise StartupError(msg)
         self._ts_ns = round(self.ts * contract.NS)
         self.trajectory: Trajectory | None = None
         self.first_index = -1
@@ -145,17 +151,17 @@ class TrajectoryNode(runtime.SuiteNode):
         self._ref = wire.NamedVectorEncoder(contract.REFERENCE.field_names)
         self.pub_ref = self.create_publisher(
             JointState, contract.REFERENCE.name,
-            runtime.publisher_qos(contract.REFERENCE, self.lockstep))
+            publisher_qos(contract.REFERENCE, self.lockstep))
         self.pub_cfg = self.create_publisher(String, contract.RUN_CONFIG.name,
-                                             runtime.sample_qos(contract.RUN_CONFIG))
+                                             sample_qos(contract.RUN_CONFIG))
         # deep enough for the samples of one poll period, in lockstep too
-        qos = runtime.reader_qos(contract.ENCODER, self.lockstep, depth=runtime.LOCKSTEP_DEPTH)
+        qos = reader_qos(contract.ENCODER, self.lockstep, depth=LOCKSTEP_DEPTH)
         sub = self._encoder = self.create_polled_subscription(JointState, contract.ENCODER.name,
                                                               qos)
         self._poll = (self.settings.lockstep_poll_period if self.lockstep
                       else self.settings.poll_period)
         self.deadline = time.monotonic() + _FIRST_POLL
-        self.diag = runtime.Diagnostics(self, 'barrel_ros/trajectory')
+        self.diag = Diagnostics(self, 'barrel_ros/trajectory')
         self.setup_links(self.diag, [(contract.REFERENCE, self.pub_ref),
                                      (contract.RUN_CONFIG, self.pub_cfg)],
                          [(contract.ENCODER, sub)])
@@ -178,7 +184,7 @@ class TrajectoryNode(runtime.SuiteNode):
     def on_deadline(self, now: float) -> None:
         """Take the encoder samples that arrived, refill the references."""
         self.deadline = now + (self._poll if self.trajectory is not None else _FIRST_POLL)
-        for data, _ in runtime.take_all(self._encoder):
+        for data, _ in take_all(self._encoder):
             self._on_encoder(data)
             if self.exit_code is not None:
                 return
@@ -204,7 +210,7 @@ class TrajectoryNode(runtime.SuiteNode):
         if self._check_rest is not None:
             self._finish_check()
         if self.exit_when_done and k - self.first_index + 1 >= self.samples:
-            self.finish(runtime.EXIT_OK, f'trajectory complete: {self.samples} samples')
+            self.finish(EXIT_OK, f'trajectory complete: {self.samples} samples')
 
     def _accept(self, k: int, msg: wire.JointPositions) -> bool:
         """Whether encoder sample ``k`` is taken (valid, the run started, in sequence)."""
@@ -260,7 +266,7 @@ class TrajectoryNode(runtime.SuiteNode):
                                 'timeline continues from where it was')
             return True
         if k - self.first_index + 1 > self.samples:
-            self.finish(runtime.EXIT_FAILURE,
+            self.finish(EXIT_FAILURE,
                         f'the encoder index jumped from {last} to {k}, past the run\'s last '
                         f'sample {self.first_index + self.samples - 1}: the run\'s timeline is '
                         'lost; this is not a completed run')
@@ -285,7 +291,7 @@ class TrajectoryNode(runtime.SuiteNode):
             head = (self.settings.preview + 1) * self.ts
             check_trajectory(traj, self._limits, name, stop=head)
         except (TrajectoryError, ParameterError) as err:
-            self.finish(runtime.EXIT_FAILURE, f'trajectory from the first sample {k} '
+            self.finish(EXIT_FAILURE, f'trajectory from the first sample {k} '
                                               f'({math.degrees(angle):.3f}°): {err}')
             return
         self.trajectory = traj
@@ -320,7 +326,7 @@ class TrajectoryNode(runtime.SuiteNode):
             check_trajectory(self.trajectory, self._limits, name, start=start)
         except TrajectoryError as err:
             self.diag.set(ERROR, f'infeasible trajectory: {err}')
-            self.finish(runtime.EXIT_FAILURE, f'trajectory from sample {self.first_index}: '
+            self.finish(EXIT_FAILURE, f'trajectory from sample {self.first_index}: '
                                               f'{err}; no reference published past sample '
                                               f'{self.published}')
 
@@ -336,7 +342,7 @@ def _finite(x: float) -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``trajectory`` executable."""
-    return runtime.run(TrajectoryNode, usage=USAGE, argv=argv)
+    return run(TrajectoryNode, usage=USAGE, argv=argv)
 
 
 if __name__ == '__main__':

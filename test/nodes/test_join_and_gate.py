@@ -11,7 +11,7 @@ from barrel_ros.core.control.safety import CommandGate, SampleLimits, StreamGuar
 from barrel_ros.core.control.trajectory import Reference
 from barrel_ros.core.loop import nominal_plant
 from barrel_ros.core.rig.params import load_rig_parameters
-from barrel_ros.nodes.runtime import SampleSlots
+from barrel_ros.nodes.runtime.join import SampleSlots
 
 _REF, _EST = 0, 1
 

@@ -16,7 +16,11 @@ from rclpy.qos import ReliabilityPolicy
 from std_msgs.msg import Float64
 
 from barrel_ros.core import contract
-from barrel_ros.nodes import runtime, wire
+from barrel_ros.nodes import wire
+from barrel_ros.nodes.runtime.loop import SpinLoop
+from barrel_ros.nodes.runtime.polled import take_all
+from barrel_ros.nodes.runtime.qos import publisher_qos, reader_qos
+from barrel_ros.nodes.runtime.suite_node import SuiteNode
 
 
 @pytest.fixture
@@ -29,10 +33,10 @@ def context() -> Iterator[Context]:
         rclpy.shutdown(context=ctx)
 
 
-class _Probe(runtime.SuiteNode):
+class _Probe(SuiteNode):
     def __init__(self, ctx: Context) -> None:
         super().__init__('runtime_probe', context=ctx)
-        qos = runtime.reader_qos(contract.VALVE_COMMAND, lockstep=True, depth=100)
+        qos = reader_qos(contract.VALVE_COMMAND, lockstep=True, depth=100)
         self.polled = self.create_polled_subscription(Float64, '/runtime_probe/x', qos)
         self.dispatched: list[bytes] = []
         self.create_subscription(Float64, '/runtime_probe/y', self.dispatched.append, qos,
@@ -56,21 +60,21 @@ def test_polled_messages_wait_in_dds_until_taken_and_deadlines_are_kept(
         deadline = time.monotonic() + 10
         while node.pub_x.get_subscription_count() < 1 or node.pub_y.get_subscription_count() < 1:
             assert time.monotonic() < deadline, 'the probe did not match itself'
-            runtime.spin_slice(executor, node, 0.05)
+            SpinLoop(executor, [node]).slice(0.05)
         for v in (1.0, 2.0, 3.0):
             node.pub_x.publish(wire.encode_float64(v))
             node.pub_y.publish(wire.encode_float64(v))
         node.deadline = time.monotonic() + 0.005
         end = time.monotonic() + 0.5
         while time.monotonic() < end:
-            runtime.spin_slice(executor, node, 0.05)
+            SpinLoop(executor, [node]).slice(0.05)
         # the dispatched subscription got its messages through the executor ...
         assert [wire.decode_float64(d) for d in node.dispatched] == [1.0, 2.0, 3.0]
         # ... the polled one's stayed queued until taken, in order, with receive times
-        taken = runtime.take_all(node.polled)
+        taken = take_all(node.polled)
         assert [wire.decode_float64(d) for d, _ in taken] == [1.0, 2.0, 3.0]
         assert all(info['received_timestamp'] > 0 for _, info in taken)
-        assert runtime.take_all(node.polled) == []
+        assert take_all(node.polled) == []
         # five deadlines, 5 ms apart, none early
         assert len(node.deadlines) == 5
         gaps = [b - a for a, b in zip(node.deadlines, node.deadlines[1:], strict=False)]
@@ -81,13 +85,13 @@ def test_polled_messages_wait_in_dds_until_taken_and_deadlines_are_kept(
 
 
 def test_control_path_readers_are_best_effort_in_real_time_and_reliable_in_lockstep() -> None:
-    realtime = runtime.reader_qos(contract.ESTIMATE, lockstep=False)
-    lockstep = runtime.reader_qos(contract.ESTIMATE, lockstep=True, depth=64)
+    realtime = reader_qos(contract.ESTIMATE, lockstep=False)
+    lockstep = reader_qos(contract.ESTIMATE, lockstep=True, depth=64)
     assert realtime.reliability == ReliabilityPolicy.BEST_EFFORT
     assert lockstep.reliability == ReliabilityPolicy.RELIABLE
     assert lockstep.depth == 64
     # the writers keep the contract's reliability (a best-effort writer would lose the recorder)
-    assert runtime.publisher_qos(contract.ESTIMATE, False).reliability == \
+    assert publisher_qos(contract.ESTIMATE, False).reliability == \
         ReliabilityPolicy.RELIABLE
 
 
@@ -126,24 +130,24 @@ class _FakeExecutor:
 @pytest.fixture
 def fake_clock(monkeypatch: pytest.MonkeyPatch) -> list[float]:
     clock = [1000.0]
-    monkeypatch.setattr(runtime.time, 'monotonic', lambda: clock[0])
+    monkeypatch.setattr(time, 'monotonic', lambda: clock[0])
     return clock
 
 
 def test_a_slice_spins_until_its_time_is_up_or_a_callback_wakes_the_loop(
         context: Context, fake_clock: list[float]) -> None:
-    node = runtime.SuiteNode('runtime_slice_probe', context=context)
+    node = SuiteNode('runtime_slice_probe', context=context)
     try:
         executor = _FakeExecutor(fake_clock, [], step=0.01)
-        runtime.spin_slice(executor, node, 0.05)
+        SpinLoop(executor, [node]).slice(0.05)
         assert executor.timeouts == pytest.approx([0.05, 0.04, 0.03, 0.02, 0.01])
         executor = _FakeExecutor(fake_clock, [None, node.wake_loop, None], step=0.001)
-        runtime.spin_slice(executor, node, 0.05)
+        SpinLoop(executor, [node]).slice(0.05)
         assert len(executor.timeouts) == 2
         assert executor.tasks == []  # woken from the spinning thread: no task needed
         node.wake_loop()  # outside a slice: nothing to end, the next slice is whole
         executor = _FakeExecutor(fake_clock, [], step=0.02)
-        runtime.spin_slice(executor, node, 0.05)
+        SpinLoop(executor, [node]).slice(0.05)
         assert len(executor.timeouts) == 3
     finally:
         node.destroy_node()
@@ -151,7 +155,7 @@ def test_a_slice_spins_until_its_time_is_up_or_a_callback_wakes_the_loop(
 
 def test_a_wake_from_another_thread_queues_a_task_that_ends_the_wait(
         context: Context, fake_clock: list[float]) -> None:
-    node = runtime.SuiteNode('runtime_wake_probe', context=context)
+    node = SuiteNode('runtime_wake_probe', context=context)
     try:
         def wake_from_a_thread() -> None:
             thread = threading.Thread(target=node.wake_loop)
@@ -159,8 +163,7 @@ def test_a_wake_from_another_thread_queues_a_task_that_ends_the_wait(
             thread.join()
 
         executor = _FakeExecutor(fake_clock, [wake_from_a_thread], step=0.001)
-        node.executor = executor  # type: ignore[assignment]
-        runtime.spin_slice(executor, node, 0.05)
+        SpinLoop(executor, [node]).slice(0.05)
         assert len(executor.timeouts) == 1
         assert len(executor.tasks) == 1
     finally:
@@ -184,7 +187,7 @@ def test_spin_slices_leave_no_pybind11_function_records_behind(context: Context)
     # Issue 9: every spin_until_future_complete creates a pybind11 function for its
     # done-callback, and pybind11 < 3.0.3 never frees the function's record object (24 bytes)
     # nor drops its reference to the record type: the type's reference count counts them.
-    node = runtime.SuiteNode('runtime_leak_probe', context=context)
+    node = SuiteNode('runtime_leak_probe', context=context)
     executor = EventsExecutor(context=context)
     executor.add_node(node)
     try:
@@ -194,7 +197,7 @@ def test_spin_slices_leave_no_pybind11_function_records_behind(context: Context)
         capture.callbacks.clear()
         before = sys.getrefcount(record_type)
         for _ in range(1000):
-            runtime.spin_slice(executor, node, 0.0)
+            SpinLoop(executor, [node]).slice(0.0)
         assert sys.getrefcount(record_type) == before
     finally:
         executor.shutdown(timeout_sec=1.0)

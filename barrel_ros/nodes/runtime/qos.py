@@ -1,0 +1,39 @@
+"""QoS of the suite's readers and writers, from the contract's."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from barrel_ros.core import contract
+from barrel_ros.nodes.conversions import qos_profile
+
+
+def sample_qos(topic: contract.Topic) -> Any:
+    """The contract QoS of ``topic`` as an rclpy profile."""
+    return qos_profile(topic.qos)
+
+
+#: Publisher history depth of per-sample topics in lockstep. The contract's depth (10) is what
+#: the bag records and what real time uses; in lockstep the writers keep more history, so a
+#: reader that falls behind for a moment (the recorder on a loaded machine) is repaired by the
+#: reliable protocol instead of losing samples — the run must be complete to be repeatable.
+LOCKSTEP_DEPTH = contract.LOCKSTEP_DEPTH
+
+
+def reader_qos(topic: contract.Topic, lockstep: bool, depth: int | None = None) -> Any:
+    """QoS of a control-path reader of a per-sample stream (observer, controller, plant, ...).
+
+    Real time: best effort (REP 2003: drivers publish reliable, consumers may read best
+    effort). A sample that is late is worth nothing to the loop, and a reliable reader costs
+    its writer acknowledgements and its own event thread repairs: about 5 % of the suite's CPU
+    here (measured back to back). Lockstep: reliable, since every sample must arrive for the
+    run to be repeatable. The recorder always reads reliably.
+    """
+    return qos_profile(topic.qos, depth=depth, best_effort=not lockstep)
+
+
+def publisher_qos(topic: contract.Topic, lockstep: bool) -> Any:
+    """QoS of a per-sample publisher: the contract's, deeper history in lockstep."""
+    return qos_profile(topic.qos, depth=max(topic.qos.depth, LOCKSTEP_DEPTH)
+                       if lockstep and (topic.per_sample or topic is contract.VALVE_COMMAND)
+                       else None)
