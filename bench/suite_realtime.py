@@ -14,7 +14,13 @@ matches them through ``/barrel/controller/state``). Reported:
 Lockstep: ``--mode lockstep`` for ``--lockstep-duration`` seconds of sim time; throughput =
 sim time / wall time between the plant's first and last sample (from its log stamps).
 
-Usage: ``python bench/suite_realtime.py [--duration 60] [--lockstep-duration 20] [--out F]``
+Each *configuration* is a set of ``barrel_launch`` options (the grouping of nodes into processes
+and the scheduling): every configuration runs in the same invocation, interleaved
+(``--repeats`` rounds), so they are compared under the same machine conditions. The per-hop
+latency of each real-time run comes from its bag (:mod:`latency_hops`).
+
+Usage: ``python bench/suite_realtime.py [--duration 60] [--lockstep-duration 20]
+[--configs separate grouped ...] [--repeats 1] [--out F]``
 """
 
 from __future__ import annotations
@@ -31,7 +37,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from suite_run import (  # bench/, the script's directory, is first on sys.path
+from latency_hops import hop_latencies  # bench/, the script's directory, is first on sys.path
+from suite_run import (
     CLK,
     LAUNCH,
     TS,
@@ -44,8 +51,21 @@ from suite_run import (  # bench/, the script's directory, is first on sys.path
     wait_start,
 )
 
-TARGETS = {'latency_p99_ms': 1.0, 'missed_fraction': 0.002, 'suite_cpu_percent': 80.0,
-           'lockstep_speedup': 3.0}
+#: Issue 10's targets for the default launch (stretch: p99 1.0 ms, misses 0.2 %).
+TARGETS = {'latency_p99_ms': 1.5, 'missed_fraction': 0.005, 'suite_cpu_percent': 65.0,
+           'lockstep_speedup': 5.0}
+#: Configurations: barrel_launch options. ``separate`` is the launch before issue 10 (one
+#: process per node, normal scheduling); ``grouped-fifo`` is the default where SCHED_FIFO is
+#: permitted.
+CONFIGS: dict[str, list[str]] = {
+    'separate': ['--group', 'none', '--no-rt'],
+    'grouped': ['--group', 'observer+controller', '--no-rt'],
+    'separate-fifo': ['--group', 'none', '--rt-priority', '20'],
+    'grouped-fifo': ['--group', 'observer+controller', '--rt-priority', '20'],
+    'all-fifo': ['--group', 'all', '--rt-priority', '20'],  # lockstep only
+}
+#: Configurations that exist only in lockstep (the plant shares a process only there).
+LOCKSTEP_ONLY = frozenset({'all-fifo'})
 _STAMP = re.compile(r'\[(\d+\.\d+)\] \[plant\]: (.*)')
 
 
@@ -62,6 +82,7 @@ def _plant_events(log: Path) -> dict[str, float]:
 
 def realtime(duration: float, work: Path, launch_args: list[str]) -> dict[str, Any]:
     """Run the suite in real time and measure it."""
+    work.mkdir(parents=True, exist_ok=True)
     bag = work / 'realtime'
     params, lat_file = probe_params(work)
     logs = Path(f'{bag}.logs')
@@ -75,6 +96,7 @@ def realtime(duration: float, work: Path, launch_args: list[str]) -> dict[str, A
     c1 = {n: cpu_ticks(p) for n, p in pids.items()}
     elapsed = time.monotonic() - t0
     rc = proc.wait(timeout=duration + 120)
+    hops = hop_latencies(bag) if (bag / 'metadata.yaml').is_file() else {}
     cpu = {n: 100.0 * (c1[n] - c0[n]) / CLK / elapsed for n in c0}
     log = read_latency_log(lat_file)
     lat_ms = log.latency_ms
@@ -95,11 +117,13 @@ def realtime(duration: float, work: Path, launch_args: list[str]) -> dict[str, A
         'publication_span_s': float((sent[-1] - sent[0]) * 1e-9) if sent.size else 0.0,
         'cpu_percent_of_one_core': {**{n: round(v, 1) for n, v in cpu.items()},
                                     'suite': round(sum(cpu.values()), 1)},
+        'hops_ms': hops,
     }
 
 
 def lockstep(duration: float, work: Path, launch_args: list[str]) -> dict[str, Any]:
     """Run the suite in lockstep and measure its throughput."""
+    work.mkdir(parents=True, exist_ok=True)
     bag = work / 'lockstep'
     wall0 = time.monotonic()
     rc = subprocess.run(
@@ -115,41 +139,63 @@ def lockstep(duration: float, work: Path, launch_args: list[str]) -> dict[str, A
             'launch_total_wall_s': total}
 
 
+def _meets(rt: dict[str, Any] | None, ls: dict[str, Any] | None) -> dict[str, bool]:
+    out: dict[str, bool] = {}
+    if rt is not None:
+        out['latency_p99_ms'] = rt['latency_ms']['p99'] <= TARGETS['latency_p99_ms']
+        out['missed_fraction'] = (rt['missed_next_tick']['fraction']
+                                  <= TARGETS['missed_fraction'])
+        out['suite_cpu_percent'] = (rt['cpu_percent_of_one_core']['suite']
+                                    <= TARGETS['suite_cpu_percent'])
+    if ls is not None:
+        out['lockstep_speedup'] = ls['speedup_vs_realtime'] >= TARGETS['lockstep_speedup']
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run both parts and print (or write) the JSON report."""
+    """Run every configuration (real time, then lockstep) and print (or write) the JSON."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--duration', type=float, default=60.0, help='real-time run [s]')
     parser.add_argument('--lockstep-duration', type=float, default=20.0,
                         help='lockstep run [s of sim time]')
-    parser.add_argument('--rt-priority', type=int, default=0,
-                        help='run the control path under SCHED_FIFO with this priority '
-                             '(barrel_launch --rt-priority; 0 = normal scheduling)')
+    parser.add_argument('--configs', nargs='+', choices=sorted(CONFIGS), default=list(CONFIGS),
+                        help='configurations to compare (default: all)')
+    parser.add_argument('--repeats', type=int, default=1,
+                        help='rounds of real-time runs, the configurations interleaved')
+    parser.add_argument('--no-lockstep', action='store_true', help='real time only')
     parser.add_argument('--out', type=Path, help='also write the JSON here')
     args = parser.parse_args(argv)
+    results: dict[str, dict[str, Any]] = {c: {'launch_args': CONFIGS[c], 'realtime': [],
+                                              'lockstep': None} for c in args.configs}
     with tempfile.TemporaryDirectory(prefix='barrel_bench_') as tmp:
         work = Path(tmp)
-        launch_args = ['--rt-priority', str(args.rt_priority)]
-        rt = realtime(args.duration, work, launch_args)
-        ls = lockstep(args.lockstep_duration, work, launch_args)
+        for r in range(args.repeats):
+            for name in args.configs:
+                if name in LOCKSTEP_ONLY:
+                    continue
+                print(f'real time, {name}, round {r + 1}', file=sys.stderr)
+                results[name]['realtime'].append(
+                    realtime(args.duration, work / f'{name}-{r}', CONFIGS[name]))
+        if not args.no_lockstep:
+            for name in args.configs:
+                print(f'lockstep, {name}', file=sys.stderr)
+                results[name]['lockstep'] = lockstep(args.lockstep_duration,
+                                                     work / f'{name}-ls', CONFIGS[name])
+    for res in results.values():
+        runs = res['realtime']
+        res['meets'] = _meets(runs[-1] if runs else None, res['lockstep'])
     report = {
         'machine': {'cpus': os.cpu_count(), 'load_avg_1m_at_end': os.getloadavg()[0]},
-        'scheduling': (f'SCHED_FIFO {args.rt_priority} for plant, observer, controller'
-                       if args.rt_priority else 'normal (SCHED_OTHER); recorder at nice 10'),
-        'realtime': rt, 'lockstep': ls, 'targets': TARGETS,
-        'meets': {
-            'latency_p99_ms': rt['latency_ms']['p99'] <= TARGETS['latency_p99_ms'],
-            'missed_fraction': rt['missed_next_tick']['fraction']
-            <= TARGETS['missed_fraction'],
-            'suite_cpu_percent': rt['cpu_percent_of_one_core']['suite']
-            <= TARGETS['suite_cpu_percent'],
-            'lockstep_speedup': ls['speedup_vs_realtime'] >= TARGETS['lockstep_speedup'],
-        },
+        'targets': TARGETS, 'configs': results,
     }
     text = json.dumps(report, indent=2)
     print(text)
     if args.out:
         args.out.write_text(text + '\n', encoding='utf-8')
-    return 0 if rt['exit_status'] == 0 and ls['exit_status'] == 0 else 1
+    ok = all(run['exit_status'] == 0 for res in results.values() for run in res['realtime'])
+    ok = ok and all(res['lockstep'] is None or res['lockstep']['exit_status'] == 0
+                    for res in results.values())
+    return 0 if ok else 1
 
 
 if __name__ == '__main__':

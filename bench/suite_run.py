@@ -66,17 +66,27 @@ def suite_env(domain: int) -> dict[str, str]:
 
 
 def node_pids(logs: Path) -> dict[str, int]:
-    """PIDs of the suite's node processes of the run whose logs are in ``logs``."""
+    """PIDs of the suite's processes of the run whose logs are in ``logs``.
+
+    A process of one node is keyed by the node's name; a ``group`` process by its members
+    joined with ``+`` (``observer+controller``), as barrel_launch labels it.
+    """
     pids: dict[str, int] = {}
     for entry in Path('/proc').iterdir():
         if not entry.name.isdigit():
             continue
         try:
-            cmd = (entry / 'cmdline').read_bytes().split(b'\0')
+            cmd = [c.decode(errors='replace')
+                   for c in (entry / 'cmdline').read_bytes().split(b'\0')]
         except OSError:
             continue
-        text = b' '.join(cmd).decode(errors='replace')
+        text = ' '.join(cmd)
         if str(logs) not in text:
+            continue
+        exe = next((i for i, c in enumerate(cmd) if c.endswith('/lib/barrel_ros/group')), None)
+        if exe is not None:
+            members = cmd[exe + 1:cmd.index('--ros-args')] if '--ros-args' in cmd else []
+            pids['+'.join(dict.fromkeys(m for m in members if m in NODES))] = int(entry.name)
             continue
         for name in NODES:
             if f'lib/barrel_ros/{name} ' in text:

@@ -100,8 +100,10 @@ _EST_FIELDS = len(contract.ESTIMATE.fields)
 class ControllerNode(SuiteNode):
     """The controller node (see the module docstring)."""
 
+    ROLE = 'controller'
+
     def __init__(self) -> None:
-        super().__init__('controller')
+        super().__init__(self.ROLE)
         c = declare_common(self)
         self.common = c
         self.safety = GuardParams(**declare_section(self, GuardParams, 'safety'))

@@ -58,8 +58,10 @@ _TOPICS = (contract.ENCODER.name, contract.PRESSURE_A.name, contract.PRESSURE_B.
 class ObserverNode(SuiteNode):
     """The observer node (see the module docstring)."""
 
+    ROLE = 'observer'
+
     def __init__(self) -> None:
-        super().__init__('observer')
+        super().__init__(self.ROLE)
         c = declare_common(self)
         self.common = c
         guard = GuardParams(**declare_section(self, GuardParams, 'safety'))

@@ -115,8 +115,10 @@ class PlantSettings:
 class PlantNode(SuiteNode):
     """The emulator node (see the module docstring)."""
 
+    ROLE = 'plant'
+
     def __init__(self) -> None:
-        super().__init__('plant')
+        super().__init__(self.ROLE)
         self.common = declare_common(self)
         s = PlantSettings(**declare_section(self, PlantSettings))
         self.settings = s
@@ -129,6 +131,8 @@ class PlantNode(SuiteNode):
             "Benchmark: write per-sample loop latency and tick times to this JSON file ('' = off)")
         c = self.common
         self.lockstep = c.mode == 'lockstep'
+        if self.lockstep:  # a lockstep run is complete or it is not repeatable: wait longer
+            self.flush_timeout = s.lockstep_timeout
         self._system_clock = not self.get_parameter('use_sim_time').value
         self.rig = RigEmulator(c.rig, seed=c.seed)
         self.ts = c.sample_period

@@ -99,8 +99,10 @@ class RecorderSettings:
 class RecorderNode(SuiteNode):
     """The recorder node (see the module docstring)."""
 
+    ROLE = 'recorder'
+
     def __init__(self) -> None:
-        super().__init__('recorder')
+        super().__init__(self.ROLE)
         bag = declare_string(self, 'bag', '', 'Bag directory to create (must not exist)')
         if not bag:
             raise StartupError('recorder: parameter "bag" is required: '

@@ -116,8 +116,10 @@ def group_samples(messages: list[RawMessage]) -> list[Sample]:
 class ReplayNode(SuiteNode):
     """The replay node (see the module docstring)."""
 
+    ROLE = 'replay'
+
     def __init__(self) -> None:
-        super().__init__('replay')
+        super().__init__(self.ROLE)
         self.bag = declare_string(self, 'bag', '',
                                           'Bag to replay: rosbag2 MCAP directory or .mcap file')
         self.mode = declare_string(

@@ -104,8 +104,10 @@ class TrajectorySettings:
 class TrajectoryNode(SuiteNode):
     """The reference node (see the module docstring)."""
 
+    ROLE = 'trajectory'
+
     def __init__(self) -> None:
-        super().__init__('trajectory')
+        super().__init__(self.ROLE)
         c = declare_common(self)
         self.common = c
         sections = {kind: declare_section(self, cls, kind)

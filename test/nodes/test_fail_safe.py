@@ -30,9 +30,15 @@ LOST_PEER_BOUND = 0.3
 
 
 def node_pid(logs: Path, name: str) -> int:
-    pids = [p for p in processes_mentioning(str(logs))
-            if f'lib/barrel_ros/{name}' in Path(f'/proc/{p}/cmdline').read_bytes()
-            .replace(b'\0', b' ').decode(errors='replace')]
+    """The process holding node ``name``: its own, or the ``group`` process it shares."""
+    def holds(pid: int) -> bool:
+        cmd = Path(f'/proc/{pid}/cmdline').read_bytes().decode(errors='replace').split('\0')
+        if any(c.endswith(f'lib/barrel_ros/{name}') for c in cmd):
+            return True
+        group = [i for i, c in enumerate(cmd) if c.endswith('lib/barrel_ros/group')]
+        return bool(group) and name in cmd[group[0] + 1:cmd.index('--ros-args')]
+
+    pids = [p for p in processes_mentioning(str(logs)) if holds(p)]
     assert len(pids) == 1, (name, pids)
     return pids[0]
 
@@ -49,12 +55,12 @@ def first_zero_after(rig: dict[str, object], t_ns: int) -> float:
     pytest.fail('the rig never received 0 V after the cause')
 
 
-def controlled_run(procs: Processes, ros_env: dict[str, str], tmp_path: Path
+def controlled_run(procs: Processes, ros_env: dict[str, str], tmp_path: Path, *extra: str
                    ) -> tuple[Path, Path, subprocess.Popen[str], subprocess.Popen[str]]:
     bag = tmp_path / 'bag'
     proc = launch(procs, '--hil', '--domain', ros_env['ROS_DOMAIN_ID'], '--discovery',
                   'LOCALHOST', '--hil-timeout', '60', '--duration', '90', '--bag', str(bag),
-                  '--no-summary')
+                  '--no-summary', *extra)
     wait_for(lambda: 'waiting up to' in procs.output('launch') or proc.poll() is not None, 60,
              'the launch script to wait for the rig')
     rig_out = tmp_path / 'rig.json'
@@ -70,10 +76,13 @@ def controlled_run(procs: Processes, ros_env: dict[str, str], tmp_path: Path
     return bag, rig_out, proc, rig
 
 
-@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize(('sig', 'group'), [(signal.SIGINT, 'default'),
+                                            (signal.SIGTERM, 'none')])
 def test_a_signal_to_the_controller_puts_the_valve_at_zero_within_a_sample_or_so(
-        procs: Processes, ros_env: dict[str, str], tmp_path: Path, sig: signal.Signals) -> None:
-    bag, rig_out, proc, rig = controlled_run(procs, ros_env, tmp_path)
+        procs: Processes, ros_env: dict[str, str], tmp_path: Path, sig: signal.Signals,
+        group: str) -> None:
+    # the controller in the observer's process (the default), and alone
+    bag, rig_out, proc, rig = controlled_run(procs, ros_env, tmp_path, '--group', group)
     logs = Path(f'{bag}.logs')
     pid = node_pid(logs, 'controller')
     t_cause = time.monotonic_ns()
@@ -98,7 +107,8 @@ def test_a_signal_to_the_controller_puts_the_valve_at_zero_within_a_sample_or_so
 
 def test_a_killed_observer_puts_the_valve_at_zero_by_the_stale_rule(
         procs: Processes, ros_env: dict[str, str], tmp_path: Path) -> None:
-    bag, rig_out, proc, rig = controlled_run(procs, ros_env, tmp_path)
+    # a lost peer process: the observer in a process of its own
+    bag, rig_out, proc, rig = controlled_run(procs, ros_env, tmp_path, '--group', 'none')
     logs = Path(f'{bag}.logs')
     pid = node_pid(logs, 'observer')
     t_cause = time.monotonic_ns()

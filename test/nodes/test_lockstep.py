@@ -1,7 +1,8 @@
 """Lockstep closed loop through the separate node processes, against the offline loop.
 
 Each run: scripts/barrel_launch --mode lockstep (plant, trajectory, observer, controller,
-recorder as separate processes over DDS), 3 s of sim time. The recorded bag must hold every
+recorder over DDS: as separate processes, with observer and controller in one, or all in one
+process on one executor), 3 s of sim time. The recorded bag must hold every
 contract topic at one message per sample, aligned by sample index and stamp, track within
 bounds, and equal what :func:`barrel_ros.bag.offline.record_offline` writes for the recorded
 run configuration — bit for bit on every per-sample topic. The only differences allowed, by
@@ -29,18 +30,18 @@ SAMPLES = 1500
 PER_SAMPLE = [t for t in contract.RECORDED if t.per_sample]
 
 
-@pytest.mark.parametrize(('trajectory', 'controller', 'seed', 'bound_deg'), [
-    ('ptp', 'smc', 3, 0.2),
-    ('sine', 'smc', 4, 0.2),
-    ('multisine', 'pivf', 5, 1.0),
+@pytest.mark.parametrize(('trajectory', 'controller', 'seed', 'bound_deg', 'group'), [
+    ('ptp', 'smc', 3, 0.2, 'none'),           # one process per node
+    ('sine', 'smc', 4, 0.2, 'default'),       # observer and controller share a process
+    ('multisine', 'pivf', 5, 1.0, 'all'),     # every node in one process, on one executor
 ])
 def test_lockstep_run_is_complete_aligned_tracks_and_equals_offline_loop(
         procs: Processes, tmp_path: Path, trajectory: str, controller: str, seed: int,
-        bound_deg: float) -> None:
+        bound_deg: float, group: str) -> None:
     bag = tmp_path / 'bag'
     rc, out = run_launch(procs, '--mode', 'lockstep', '--trajectory', trajectory,
                          '--controller', controller, '--seed', str(seed),
-                         '--duration', str(DURATION), '--bag', str(bag))
+                         '--duration', str(DURATION), '--bag', str(bag), '--group', group)
     assert rc == 0, out
     assert 'run complete' in out, out
     assert 'whole_run' in out, out  # the tracking summary (analyze) was printed

@@ -39,7 +39,9 @@ def test_signal_to_launch_script_stops_every_node_and_finalises_the_bag(
     wait_for(running, 90, 'the plant to start the run')
     assert proc.poll() is None, procs.output('launch')
     nodes = processes_mentioning(str(logs))
-    assert len(nodes) >= 5  # the five nodes (and nothing else mentions this run's logs)
+    # the five nodes in four processes (observer and controller share one by default), and
+    # nothing else mentions this run's logs
+    assert len(nodes) >= 4
     if to_group:
         os.killpg(proc.pid, sig)
     else:

@@ -211,15 +211,18 @@ def run_nodes(factories: Sequence[Callable[[], SuiteNode]], *, usage: str,
     loop: SpinLoop | None = None
     code = EXIT_FAILURE
     try:
+        role = ''
         try:
             for factory in factories:
+                role = str(getattr(factory, 'ROLE', ''))
                 nodes.append(factory())
                 check_overrides(nodes[-1])
         except StartupError as err:
             print(f'error: {err}', file=sys.stderr)
             return err.exit_code
         except BarrelError as err:
-            print(f'error: configuration: {err}', file=sys.stderr)
+            # the core's message names the key, not the node: say which node refused it
+            print(f'error: {role + ": " if role else ""}configuration: {err}', file=sys.stderr)
             return EXIT_CONFIG
         except (InvalidParameterTypeException, InvalidParameterValueException) as err:
             # a parameter rclpy itself declares (use_sim_time) given a wrong value
@@ -268,6 +271,7 @@ def _spin(loop: SpinLoop, stop: StopSignals, poll: float, until: str) -> None:
     # the graph check runs between slices, not on an rclpy timer (one wake-up less per check)
     next_graph = time.monotonic() + GRAPH_CHECK_PERIOD
     nodes = list(loop.nodes)
+    master = next((n for n in nodes if n.get_name() == until), None)
     while not stop and ok():
         try:
             loop.slice(poll)
@@ -286,7 +290,7 @@ def _spin(loop: SpinLoop, stop: StopSignals, poll: float, until: str) -> None:
             node.finish(EXIT_FAILURE, reason)
         if any(n.exit_code not in (None, EXIT_OK) for n in nodes):
             return  # a failure stops the whole group
-        if until and any(n.get_name() == until and n.exit_code == EXIT_OK for n in nodes):
+        if master is not None and master.exit_code == EXIT_OK:
             return
         for node in [n for n in loop.nodes if n.exit_code == EXIT_OK]:
             if len(loop.nodes) == 1:
@@ -309,20 +313,34 @@ def _spin(loop: SpinLoop, stop: StopSignals, poll: float, until: str) -> None:
 
 def _shut_down_all(loop: SpinLoop, nodes: Sequence[SuiteNode], stop: StopSignals,
                    until: str) -> int:
-    """Shut down the nodes still in the loop; the process's exit status."""
+    """Shut down the nodes still in the loop; the process's exit status.
+
+    Every node fails safe first (the controller's 0 V does not wait for a sibling's flush),
+    then each is drained (if stopped from outside), flushed, finalised and destroyed.
+    """
     failed = next((n for n in nodes if n.exit_code not in (None, EXIT_OK)), None)
-    codes: list[int] = []
+    failed_text = '' if failed is None else \
+        f'the failure of {failed.get_name()!r} ({failed.exit_reason})'
+    why: list[tuple[SuiteNode, str]] = []
     for node in list(loop.nodes):
         if node is failed or (node.exit_code is not None and failed is None):
-            why = ''
+            why.append((node, ''))
         elif stop:
-            why = stop.received[0]
+            why.append((node, stop.received[0]))
         elif failed is not None:
-            why = f'the failure of {failed.get_name()!r} ({failed.exit_reason})'
+            why.append((node, failed_text))
         else:
-            why = f'the end of {until!r}' if until else 'the end of the run'
+            why.append((node, f'the end of {until!r}' if until else 'the end of the run'))
+    for node, stopped in why:
+        try:
+            node.fail_safe(stopped or node.exit_reason or 'the run ended')
+        except Exception as err:  # noqa: BLE001 - reported; its shutdown tries it again
+            print(f'error: {node.get_name()}: fail-safe failed: {type(err).__name__}: {err}',
+                  file=sys.stderr)
+    codes: list[int] = []
+    for node, stopped in why:
         loop.remove(node)
-        codes.append(_shut_down(node, loop.executor, stop, why))
+        codes.append(_shut_down(node, loop.executor, stop, stopped))
     try:
         loop.executor.shutdown(timeout_sec=1.0)
     except Exception as err:  # noqa: BLE001 - the nodes are down already; report it
@@ -367,8 +385,6 @@ def _shut_down(node: SuiteNode, executor: Any, stop: StopSignals, stopped: str) 
         code = node.exit_code
     elif stop:
         code = stop.exit_status()  # stopped from outside: never a completed run
-    elif stopped.startswith('the failure of'):
-        code = EXIT_FAILURE
     else:
         code = EXIT_OK
     if failed and code == EXIT_OK:

@@ -37,6 +37,9 @@ class SuiteNode(Node):
         **kwargs: Passed to :class:`rclpy.node.Node` (``context`` in tests).
     """
 
+    #: The node's role in the suite, and its default name (``plant``, ``observer``, ...).
+    ROLE = ''
+
     def __init__(self, name: str, **kwargs: Any) -> None:
         # before Node.__init__, which may already list the subscriptions
         self._polled: tuple[Subscription, ...] = ()
@@ -55,6 +58,8 @@ class SuiteNode(Node):
         #: The start-up links (:meth:`setup_links`), the peers waited for (:meth:`watch_peers`).
         self.links: StartupLinks | None = None
         self.peer_watch: PeerWatch | None = None
+        #: Longest wait for the acknowledgement of the last messages at shutdown [s].
+        self.flush_timeout = 3.0
         self._diag: Diagnostics | None = None
         self._running = False
 
@@ -190,12 +195,12 @@ class SuiteNode(Node):
         The recorder empties its queues here.
         """
 
-    def flush_publishers(self, timeout: float = 3.0) -> None:
-        """Wait (bounded) until every reliable reader acknowledged what this node published.
+    def flush_publishers(self) -> None:
+        """Wait (up to :attr:`flush_timeout`) until every reliable reader acknowledged all.
 
         So the last samples of a run reach the recorder before the node goes away.
         """
-        deadline = time.monotonic() + timeout
+        deadline = time.monotonic() + self.flush_timeout
         for _, pub in self.links.pubs if self.links is not None else []:
             left = deadline - time.monotonic()
             if left <= 0.0 or not pub.wait_for_all_acked(Duration(seconds=left)):
