@@ -22,6 +22,15 @@ a stamped named vector: ``name[i]`` labels ``position[i]``, in the unit this tab
 (``velocity`` and ``effort`` stay empty). The encoder is a true joint state:
 ``name = ['barrel_elevation']``, ``position`` in rad.
 
+**Live tuning** (:mod:`barrel_ros.core.control.tuning`) is recorded as what the node did, not
+what was asked: when the controller (or observer) applies a change made with ``ros2 param
+set``, it publishes ``/barrel/controller/tuning`` (``/barrel/observer/tuning``), a named vector
+with the writable parameters as fields, stamped and indexed like sample k, the first sample
+computed with the new values; an entry is the new value, or NaN where the change left it
+alone. Refused changes publish nothing. The bag thus holds the index of every change, which
+``analyze`` reports and the offline loop and ``replay_offline`` apply at the same sample. A run
+without changes has no message on either topic.
+
 **Pressures** are ``sensor_msgs/FluidPressure``: absolute Pa as the message defines (the core's
 gauge pressure plus atmospheric), ``variance`` the sensor noise variance [Pa²].
 """
@@ -144,6 +153,23 @@ GROUND_TRUTH = Topic(
             ('chamber_a', 'Pa'), ('chamber_b', 'Pa'), ('port_a', 'Pa'), ('port_b', 'Pa'),
             ('supply', 'Pa'), ('spool', '1'), ('u_applied', 'V'), ('disturbance', 'rad/s^2')),
     emulator_only=True)
+CONTROLLER_TUNING = Topic(
+    '/barrel/controller/tuning', 'sensor_msgs/msg/JointState', SAMPLE_QOS, 'controller',
+    'A live change of the controller\'s gains or soft limits (ros2 param set), published when '
+    'it applies: stamp and frame_id of the first sample computed with it; NaN = not changed',
+    fields=(('smc.k0', '1/s^3'), ('smc.k1', '1/s^2'), ('smc.k2', '1/s'), ('smc.ks', '1/s'),
+            ('smc.ksw', 'rad/s^3'), ('smc.epsilon', 'rad/s^2'), ('smc.phi10', 'rad/(s^3*V)'),
+            ('smc.phi20', 'rad/(s^3*Pa)'), ('smc.cv', '1/s^2'), ('pivf.kp', 'V/rad'),
+            ('pivf.ki', 'V/(rad*s)'), ('pivf.kv', 'V*s/rad'), ('safety.soft_min_angle', 'rad'),
+            ('safety.soft_max_angle', 'rad')),
+    per_sample=False)
+OBSERVER_TUNING = Topic(
+    '/barrel/observer/tuning', 'sensor_msgs/msg/JointState', SAMPLE_QOS, 'observer',
+    'A live change of the observer\'s gains (ros2 param set), published when it applies: stamp '
+    'and frame_id of the first sample estimated with it; NaN = not changed',
+    fields=(('observer.omega0', 'rad/s'), ('observer.levant_gain', 'rad/s^3'),
+            ('observer.h1', '1'), ('observer.h2', '1'), ('observer.h3', '1')),
+    per_sample=False)
 RUN_CONFIG = Topic(
     '/barrel/run_config', 'std_msgs/msg/String', LATCHED_QOS, 'trajectory',
     'The run configuration (controller, preset, trajectory, seed, versions) as JSON',
@@ -158,8 +184,8 @@ CLOCK = Topic(
 
 #: Every topic of the suite, in the order bags list them.
 TOPICS: tuple[Topic, ...] = (ENCODER, PRESSURE_A, PRESSURE_B, VALVE_COMMAND, REFERENCE,
-                             ESTIMATE, CONTROLLER_STATE, GROUND_TRUTH, RUN_CONFIG, DIAGNOSTICS,
-                             CLOCK)
+                             ESTIMATE, CONTROLLER_STATE, GROUND_TRUTH, CONTROLLER_TUNING,
+                             OBSERVER_TUNING, RUN_CONFIG, DIAGNOSTICS, CLOCK)
 #: The topics a recorded bag holds.
 RECORDED: tuple[Topic, ...] = tuple(t for t in TOPICS if t.recorded)
 #: Topics the real rig publishes or takes (what a HIL bag can contain from the hardware side).

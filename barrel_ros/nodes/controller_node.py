@@ -11,6 +11,13 @@ Taking the sensor values from the estimate rather than from the sensor topics sa
 deliveries and a wake-up per sample, and pairs each estimate with exactly the sample it came
 from.
 
+Live tuning (:mod:`barrel_ros.core.control.tuning`): the active law's gains (``smc.*`` or
+``pivf.*`` but ``u_max``; start-up values from the preset) and ``safety.soft_min_angle`` /
+``safety.soft_max_angle`` are writable with ``ros2 param set``; every other parameter is
+read-only. A change is checked (range, Hurwitz surface, loop-gain bound, soft-limit order) and
+refused with the reason, or staged and applied before the next sample the node computes; the
+node then publishes ``/barrel/controller/tuning`` stamped with that sample.
+
 Safety (the same code faces the real rig; :class:`~barrel_ros.core.control.safety.CommandGate`,
 the rule the offline loop applies too):
 
@@ -49,7 +56,9 @@ import time
 import warnings
 from collections.abc import Callable
 
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
@@ -67,6 +76,14 @@ from barrel_ros.core.control.safety import (
 )
 from barrel_ros.core.control.smc import ControlOutput, SlidingModeController
 from barrel_ros.core.control.trajectory import Reference
+from barrel_ros.core.control.tuning import (
+    LIVE_PIVF,
+    LIVE_SAFETY,
+    LIVE_SMC,
+    DesignBounds,
+    controller_tuning,
+    field_vector,
+)
 from barrel_ros.core.errors import SignalError
 from barrel_ros.core.loop import nominal_plant
 from barrel_ros.nodes import conversions as cv
@@ -75,7 +92,7 @@ from barrel_ros.nodes.runtime.diagnostics import ERROR, OK, WARN, Diagnostics
 from barrel_ros.nodes.runtime.exits import StartupError
 from barrel_ros.nodes.runtime.join import SampleSlots
 from barrel_ros.nodes.runtime.loop import run
-from barrel_ros.nodes.runtime.params import declare_common, declare_section
+from barrel_ros.nodes.runtime.params import declare_common, declare_live, declare_section
 from barrel_ros.nodes.runtime.qos import publisher_qos, reader_qos
 from barrel_ros.nodes.runtime.suite_node import SuiteNode
 
@@ -104,7 +121,8 @@ class ControllerNode(SuiteNode):
         super().__init__('controller')
         c = declare_common(self)
         self.common = c
-        self.safety = GuardParams(**declare_section(self, GuardParams, 'safety'))
+        self.safety = GuardParams(**declare_section(self, GuardParams, 'safety',
+                                                    writable=LIVE_SAFETY))
         s = self.safety
         if not s.soft_min_angle < s.soft_max_angle < c.rig.linkage.angle_max:
             msg = (f'controller: need 0 ≤ safety.soft_min_angle ({s.soft_min_angle:g}) < '
@@ -120,6 +138,13 @@ class ControllerNode(SuiteNode):
         self.law: SlidingModeController | PivfController = (
             preset.make_smc() if c.controller == 'smc' else preset.make_pivf())
         self.smc = isinstance(self.law, SlidingModeController)
+        # live tuning: the law's gains and the soft limits (checked, staged, applied at a sample)
+        law_name = 'smc' if self.smc else 'pivf'
+        declare_live(self, law_name, self.law.params, LIVE_SMC if self.smc else LIVE_PIVF,
+                     f'preset {preset.name}')
+        self.tuning = controller_tuning(c.controller, preset.smc, preset.pivf, s,
+                                        DesignBounds.for_preset(preset, c.rig.linkage.angle_max))
+        self._law_section = law_name
         self._u_max = self.law.params.u_max
         self.lockstep = c.mode == 'lockstep'
         self.gate = CommandGate(StreamGuard(s.stale_periods, c.sample_period,
@@ -146,6 +171,10 @@ class ControllerNode(SuiteNode):
         self.pub_state = self.create_publisher(
             JointState, contract.CONTROLLER_STATE.name,
             publisher_qos(contract.CONTROLLER_STATE, self.lockstep))
+        self.pub_tuning = self.create_publisher(
+            JointState, contract.CONTROLLER_TUNING.name,
+            publisher_qos(contract.CONTROLLER_TUNING, self.lockstep))
+        self._tuning_msg = wire.NamedVectorEncoder(contract.CONTROLLER_TUNING.field_names)
         subs = []
         # The references arrive in bursts, up to 50 samples ahead (the trajectory's preview):
         # the reader keeps a join buffer's worth, so a burst never overwrites one unread.
@@ -155,10 +184,12 @@ class ControllerNode(SuiteNode):
                 reader_qos(topic, self.lockstep, depth=BUFFER), raw=True)))
         self.diag = Diagnostics(self, 'barrel_ros/controller')
         self.setup_links(self.diag, [(contract.VALVE_COMMAND, self.pub_cmd),
-                                     (contract.CONTROLLER_STATE, self.pub_state)], subs)
+                                     (contract.CONTROLLER_STATE, self.pub_state),
+                                     (contract.CONTROLLER_TUNING, self.pub_tuning)], subs)
         self.diag.refresh = self._refresh
         self.diag.set(OK, f'{c.controller}/{preset.name}: waiting for samples',
                       publish_now=True)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
 
     def _refresh(self) -> None:
         self.diag.values = {
@@ -171,7 +202,8 @@ class ControllerNode(SuiteNode):
             'late_messages': str(self._slots.stale), 'stream_resets': str(self._slots.resets),
             'conflicting_messages': str(self._slots.conflicts),
             'controlling': 'no' if self.gate.faulted or not self.ran else 'yes',
-            'last_sample': str(self._slots.done)}
+            'last_sample': str(self._slots.done),
+            'tuning_changes': str(len(self.tuning.applied))}
 
     # ------------------------------------------------------------------ inputs
     def _slot_callback(self, slot: int) -> Callable[[bytes], None]:
@@ -302,6 +334,8 @@ class ControllerNode(SuiteNode):
             return True
 
     def _publish_zero(self, est: wire.JointPositions) -> None:
+        if self.tuning.pending:
+            self._apply_tuning(est)
         if not self._command(0.0):
             return
         self.pub_state.publish(self._state.encode(est.stamp_ns, est.frame_id, (
@@ -310,6 +344,8 @@ class ControllerNode(SuiteNode):
 
     def _control(self, est_msg: wire.JointPositions, ref_msg: object) -> None:
         assert isinstance(ref_msg, wire.JointPositions)
+        if self.tuning.pending:
+            self._apply_tuning(est_msg)
         r = ref_msg.position
         xi1, xi2, xi3, d_hat, y, p1, p2 = est_msg.position[:_EST_FIELDS]
         try:
@@ -346,6 +382,34 @@ class ControllerNode(SuiteNode):
         if not self.ran:
             self.ran = True
             self.diag.set(OK, 'running')
+
+    # ------------------------------------------------------------------ live tuning
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """The set-parameters callback (``ros2 param set``): check the change, stage it.
+
+        rclpy has refused read-only and out-of-range values already; the core checks the rest
+        (:mod:`barrel_ros.core.control.tuning`). The change applies from the next sample this
+        node computes (:meth:`_apply_tuning`), never within one.
+        """
+        changes = {p.name: p.value for p in params}
+        reason = self.tuning.stage(changes)
+        if reason:
+            self.get_logger().warning(f'parameter change {changes}: {reason}')
+            return SetParametersResult(successful=False, reason=reason)
+        note = f'applies from the sample after {self._slots.done}'
+        self.get_logger().info(f'parameter change {changes} accepted: {note}')
+        return SetParametersResult(successful=True, reason=note)
+
+    def _apply_tuning(self, est: wire.JointPositions) -> None:
+        """Apply the staged change from sample ``est`` on (before its command) and record it."""
+        change = self.tuning.take(int(est.frame_id))
+        if change is None:
+            return
+        self.law.retune(self.tuning.section(self._law_section))
+        self.safety = self.tuning.section('safety')
+        self.pub_tuning.publish(self._tuning_msg.encode(est.stamp_ns, est.frame_id, field_vector(
+            contract.CONTROLLER_TUNING.fields, change.values)))
+        self.get_logger().info(f'sample {change.index}: applied {dict(change.values)}')
 
     def on_stop_signal(self, name: str) -> None:
         """The signal thread: 0 V at once (real time)."""

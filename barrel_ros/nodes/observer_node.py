@@ -15,6 +15,12 @@ sees them and commands 0 V), is never integrated, raises ERROR with the reason, 
 stream; after a break (also an index jump of more than ``safety.stale_periods`` ahead or any
 jump back, or as long a silence) the observer is re-initialised from the next valid sample, as
 at start-up. A message whose ``frame_id`` is not a sample index is counted and dropped.
+
+Live tuning (:mod:`barrel_ros.core.control.tuning`): ``observer.omega0``, ``levant_gain``,
+``h1``, ``h2``, ``h3`` (start-up values from the preset) are writable with ``ros2 param set``;
+a change is checked (range, ω0·T bound) and refused with the reason, or staged and applied
+before the next sample is estimated (the state is kept); the node then publishes
+``/barrel/observer/tuning`` stamped with that sample.
 """
 
 from __future__ import annotations
@@ -25,18 +31,26 @@ import time
 import warnings
 from collections.abc import Callable
 
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import FluidPressure, JointState
 
 from barrel_ros.core import contract
 from barrel_ros.core.control.presets import load_preset
 from barrel_ros.core.control.safety import GuardParams, SampleLimits, StreamGuard, Verdict
+from barrel_ros.core.control.tuning import (
+    LIVE_OBSERVER,
+    DesignBounds,
+    field_vector,
+    observer_tuning,
+)
 from barrel_ros.core.loop import nominal_plant
 from barrel_ros.nodes import conversions as cv
 from barrel_ros.nodes import wire
 from barrel_ros.nodes.runtime.diagnostics import ERROR, OK, WARN, Diagnostics
 from barrel_ros.nodes.runtime.join import SampleSlots
 from barrel_ros.nodes.runtime.loop import run
-from barrel_ros.nodes.runtime.params import declare_common, declare_section
+from barrel_ros.nodes.runtime.params import declare_common, declare_live, declare_section
 from barrel_ros.nodes.runtime.qos import publisher_qos, reader_qos
 from barrel_ros.nodes.runtime.suite_node import SuiteNode
 
@@ -69,6 +83,9 @@ class ObserverNode(SuiteNode):
         for w in caught:
             self.get_logger().warning(str(w.message))
         self.observer = preset.make_observer()
+        declare_live(self, 'observer', preset.observer, LIVE_OBSERVER, f'preset {preset.name}')
+        self.tuning = observer_tuning(preset.observer,
+                                      DesignBounds.for_preset(preset, c.rig.linkage.angle_max))
         self.lockstep = c.mode == 'lockstep'
         self.guard = StreamGuard(guard.stale_periods, c.sample_period,
                                  SampleLimits.for_rig(c.rig, guard))
@@ -81,6 +98,10 @@ class ObserverNode(SuiteNode):
         self.pub = self.create_publisher(
             JointState, contract.ESTIMATE.name,
             publisher_qos(contract.ESTIMATE, c.mode == 'lockstep'))
+        self.pub_tuning = self.create_publisher(
+            JointState, contract.OBSERVER_TUNING.name,
+            publisher_qos(contract.OBSERVER_TUNING, self.lockstep))
+        self._tuning_msg = wire.NamedVectorEncoder(contract.OBSERVER_TUNING.field_names)
         inputs: tuple[tuple[contract.Topic, type, Callable[[bytes], Fields]], ...] = (
             (contract.ENCODER, JointState, cv.decode_joint_positions),
             (contract.PRESSURE_A, FluidPressure, cv.decode_fluid_pressure),
@@ -90,9 +111,11 @@ class ObserverNode(SuiteNode):
             reader_qos(topic, self.lockstep),
             raw=True)) for slot, (topic, mtype, decode) in enumerate(inputs)]
         self.diag = Diagnostics(self, 'barrel_ros/observer')
-        self.setup_links(self.diag, [(contract.ESTIMATE, self.pub)], subs)
+        self.setup_links(self.diag, [(contract.ESTIMATE, self.pub),
+                                     (contract.OBSERVER_TUNING, self.pub_tuning)], subs)
         self.diag.refresh = self._refresh
         self.diag.set(OK, f'preset {preset.name}: waiting for samples', publish_now=True)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
 
     def _refresh(self) -> None:
         now = self._now(None)
@@ -105,7 +128,8 @@ class ObserverNode(SuiteNode):
                             'late_messages': str(slots.stale),
                             'conflicting_messages': str(slots.conflicts),
                             'stream_resets': str(slots.resets),
-                            'last_sample': str(slots.done)}
+                            'last_sample': str(slots.done),
+                            'tuning_changes': str(len(self.tuning.applied))}
 
     def _now(self, msg: wire.JointPositions | None) -> float:
         # Lockstep: the sample's own time (deterministic); real time: the steady clock.
@@ -153,6 +177,8 @@ class ObserverNode(SuiteNode):
 
     def _process(self, k: int, enc: wire.JointPositions, pa: wire.FluidPressureFields,
                  pb: wire.FluidPressureFields) -> None:
+        if self.tuning.pending:
+            self._apply_tuning(enc)
         y = float(enc.position[0]) if len(enc.position) else float('nan')
         p1 = cv.gauge(float(pa.fluid_pressure), self.atm)
         p2 = cv.gauge(float(pb.fluid_pressure), self.atm)
@@ -183,6 +209,28 @@ class ObserverNode(SuiteNode):
         self.estimates += 1
         if self.estimates == 1:
             self.diag.set(OK, 'running')
+
+    # ------------------------------------------------------------------ live tuning
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """The set-parameters callback (``ros2 param set``): check the change, stage it."""
+        changes = {p.name: p.value for p in params}
+        reason = self.tuning.stage(changes)
+        if reason:
+            self.get_logger().warning(f'parameter change {changes}: {reason}')
+            return SetParametersResult(successful=False, reason=reason)
+        note = f'applies from the sample after {self._slots.done}'
+        self.get_logger().info(f'parameter change {changes} accepted: {note}')
+        return SetParametersResult(successful=True, reason=note)
+
+    def _apply_tuning(self, enc: wire.JointPositions) -> None:
+        """Apply the staged change from sample ``enc`` on (before its estimate), record it."""
+        change = self.tuning.take(int(enc.frame_id))
+        if change is None:
+            return
+        self.observer.retune(self.tuning.section('observer'))
+        self.pub_tuning.publish(self._tuning_msg.encode(enc.stamp_ns, enc.frame_id, field_vector(
+            contract.OBSERVER_TUNING.fields, change.values)))
+        self.get_logger().info(f'sample {change.index}: applied {dict(change.values)}')
 
     def on_shutdown(self) -> None:
         """Publish the final status (its counters), so the bag has them."""

@@ -37,6 +37,7 @@ Start-up (peaking protection, control_design.md §6):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -200,14 +201,30 @@ class ExtendedStateObserver:
         self._psi0 = pl.psi0
         self._a1j = pl.cap_area / pl.inertia
         self._a2j = pl.rod_area / pl.inertia
-        self._c1 = t * p.h3 * p.levant_gain ** (1.0 / 3.0)
-        self._c2 = t * p.h2 * p.levant_gain ** (2.0 / 3.0)
-        self._c3 = t * p.h1 * p.levant_gain
-        self._full_gains = discrete_gains(p.omega0, t)
+        self._gains(p)
         # two cascaded first-order sections with the matched pole e^{−ω_c·T}
         self._lp = math.exp(-p.pressure_cutoff * t) if p.pressure_cutoff > 0.0 else 0.0
         self._ramp_steps = p.ramp_time / t
         self.reset()
+
+    def _gains(self, p: ObserverParams) -> None:
+        t = self.sample_time
+        self._c1 = t * p.h3 * p.levant_gain ** (1.0 / 3.0)
+        self._c2 = t * p.h2 * p.levant_gain ** (2.0 / 3.0)
+        self._c3 = t * p.h1 * p.levant_gain
+        self._full_gains = discrete_gains(p.omega0, t)
+
+    def retune(self, params: ObserverParams) -> None:
+        """Use the gains of ``params`` (ω0, L, H1–H3) from the next :meth:`update` on.
+
+        The state is kept (no re-initialisation, no new ramp); the ramp, the clamps and the
+        pressure filter stay as built. The caller checks the change
+        (:class:`~barrel_ros.core.control.tuning.LiveTuning`); call it between samples only.
+        """
+        self.params = dataclasses.replace(
+            self.params, omega0=params.omega0, levant_gain=params.levant_gain, h1=params.h1,
+            h2=params.h2, h3=params.h3)
+        self._gains(self.params)
 
     @property
     def gains(self) -> tuple[float, float, float]:

@@ -73,6 +73,14 @@ class PivfController:
         """Zero the integral."""
         self._integral = 0.0
 
+    def retune(self, params: PivfParams) -> None:
+        """Use ``params`` from the next :meth:`update` on, keeping the integral.
+
+        The caller checks the change (:class:`~barrel_ros.core.control.tuning.LiveTuning`);
+        call it between samples only.
+        """
+        self.params = params
+
     def update(self, ref: Reference, theta: float) -> ControlOutput:
         """Compute the valve command for one sample.
 

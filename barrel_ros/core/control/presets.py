@@ -215,6 +215,10 @@ class ControllerPreset:
         warnings: Warning messages emitted while loading.
         derivation: The tuned rule's numbers (derived presets only).
         source: File the preset came from ('' for a mapping).
+        max_loop_gain: Bound on the reaching loop gain (ks + ksw/ε)·T·φ1(θ*)/φ10 the design
+            relies on [1] (the rule's ``smc.max_loop_gain``; the default for direct presets).
+        max_omega0_t: Bound on ω0·T of the observer [1] (the rule's
+            ``observer.max_omega0_t``; the default for direct presets).
     """
 
     name: str
@@ -228,6 +232,13 @@ class ControllerPreset:
     warnings: tuple[str, ...] = ()
     derivation: TunedDerivation | None = None
     source: str = ''
+    max_loop_gain: float = SmcRule.max_loop_gain
+    max_omega0_t: float = ObserverRule.max_omega0_t
+
+    @property
+    def design_angle(self) -> float:
+        """θ* [rad]: the tuned rule's design angle, else mid-range (37.5°)."""
+        return self.derivation.design_angle if self.derivation else SmcRule.design_angle
 
     def make_observer(self) -> ExtendedStateObserver:
         """Observer with this preset's tuning at the plant's sample period."""
@@ -346,6 +357,7 @@ def _build(raw: Mapping[str, Any], plant: NominalPlant, origin: str) -> Controll
     name, kind, allow = head['name'], head['kind'], head['allow_non_hurwitz']
     pivf = build_section(PivfParams, raw['pivf'], 'pivf')
     derivation: TunedDerivation | None = None
+    bounds: dict[str, float] = {}
     if kind == 'direct':
         smc = build_section(SmcParams, raw['smc'], 'smc')
         observer = build_section(ObserverParams, raw['observer'], 'observer')
@@ -354,11 +366,13 @@ def _build(raw: Mapping[str, Any], plant: NominalPlant, origin: str) -> Controll
         obs_rule = build_section(ObserverRule, raw['observer'], 'observer')
         derivation = derive_tuned(smc_rule, obs_rule, plant)
         smc, observer = tuned_params(derivation, smc_rule, obs_rule)
+        bounds = {'max_loop_gain': smc_rule.max_loop_gain,
+                  'max_omega0_t': obs_rule.max_omega0_t}
     notes = tuple(_check_surface(name, kind, smc, allow, head['warning']))
     return ControllerPreset(
         name=name, kind=kind, smc=smc, pivf=pivf, observer=observer, plant=plant,
         allow_non_hurwitz=allow, description=head['description'], warnings=notes,
-        derivation=derivation, source=origin,
+        derivation=derivation, source=origin, **bounds,
     )
 
 

@@ -158,6 +158,15 @@ class SlidingModeController:
         """Zero the integral."""
         self._integral = 0.0
 
+    def retune(self, params: SmcParams) -> None:
+        """Use ``params`` from the next :meth:`update` on, keeping the integral.
+
+        The caller checks the change (:class:`~barrel_ros.core.control.tuning.LiveTuning`:
+        ranges, Hurwitz surface, loop-gain bound); call it between samples only.
+        """
+        self.params = params
+        self._inv_phi10 = 1.0 / params.phi10
+
     def _law(
         self, e: float, ed: float, edd: float, integral: float, ff: float
     ) -> tuple[float, float]:

@@ -34,6 +34,8 @@ SUBSCRIBERS: dict[str, frozenset[str]] = {
     contract.VALVE_COMMAND.name: frozenset({'plant', 'recorder'}),
     contract.CONTROLLER_STATE.name: frozenset({'recorder'}),
     contract.RUN_CONFIG.name: frozenset({'plant', 'recorder'}),
+    contract.CONTROLLER_TUNING.name: frozenset({'recorder'}),
+    contract.OBSERVER_TUNING.name: frozenset({'recorder'}),
 }
 #: Which node publishes each topic in this suite (the run config comes from the trajectory).
 PUBLISHER: dict[str, str] = {**{t.name: t.publisher for t in contract.TOPICS},

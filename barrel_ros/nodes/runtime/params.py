@@ -14,21 +14,17 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Collection, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.exceptions import (
-    InvalidParameterTypeException,
-    InvalidParameterValueException,
-    ParameterUninitializedException,
-)
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from barrel_ros.core.config import iter_params
+from barrel_ros.core.config import iter_params, param_info
 from barrel_ros.nodes.runtime.exits import StartupError
 
 
@@ -221,6 +217,12 @@ def declare_string_list(node: Node, name: str, default: Sequence[str],
                         description: str) -> list[str]:
     """Declare a string-array parameter and read it (an empty list is allowed).
 
+    The parameter always has a value, also an empty default: rclpy 7.1 can declare an empty
+    string array only as a bare type (``Parameter.Type.STRING_ARRAY``), which leaves it unset,
+    and a parameter without a value makes rclpy answer every get request that names it (``ros2
+    param dump``, ``ros2 param get``) with nothing. An unset one is given ``[]`` through the
+    same path as a declaration (descriptor applied, type checked).
+
     Raises:
         StartupError: If the value is not a list of strings.
     """
@@ -228,17 +230,27 @@ def declare_string_list(node: Node, name: str, default: Sequence[str],
     try:
         param = node.declare_parameter(name, Parameter.Type.STRING_ARRAY, desc) if not default \
             else node.declare_parameter(name, list(default), desc)
-        value = param.value
-    except ParameterUninitializedException:
-        return []
     except InvalidParameterTypeException as err:
         msg = f'{node.get_name()}: parameter {name!r} must be a list of strings ({err})'
         raise StartupError(msg) from err
-    return [str(v) for v in (value or [])]
+    if param.type_ == Parameter.Type.NOT_SET or param.value is None:
+        node._set_parameters_atomically_common(  # rclpy has no public way (docstring)
+            [Parameter(name, Parameter.Type.STRING_ARRAY, [])], {name: desc})
+        return []
+    return [str(v) for v in param.value]
 
 
-def declare_section(node: Node, cls: type, prefix: str = '') -> dict[str, Any]:
+def declare_section(node: Node, cls: type, prefix: str = '', *,
+                    writable: Collection[str] = ()) -> dict[str, Any]:
     """Declare every spec'd field of the core dataclass ``cls`` as ``<prefix>.<field>``.
+
+    Args:
+        node: The node.
+        cls: The spec'd core dataclass.
+        prefix: Section name ('' = none).
+        writable: Fields that stay writable after start-up (live tuning: the node checks and
+            applies a change itself, :mod:`barrel_ros.core.control.tuning`); the rest are
+            read-only.
 
     Returns:
         ``{field: value}`` in SI units (tuples for vector fields), ready for
@@ -254,9 +266,46 @@ def declare_section(node: Node, cls: type, prefix: str = '') -> dict[str, Any]:
             out[name] = declare_vector(node, key, default, info.unit, (info.low, info.high),
                                        info.description)
         else:
+            live = name in writable
             out[name] = declare_number(node, key, default, info.unit, (info.low, info.high),
-                                       info.description, integer=info.integer)
+                                       info.description + (LIVE_NOTE if live else ''),
+                                       integer=info.integer, read_only=not live)
     return out
+
+
+#: Appended to the description of a writable parameter.
+LIVE_NOTE = '; writable during a run (ros2 param set), applied from the next sample'
+
+
+def declare_live(node: Node, prefix: str, values: Any, names: Sequence[str],
+                 source: str) -> None:
+    """Declare the writable fields ``names`` of the core dataclass instance ``values``.
+
+    Their start-up value is ``values``' (the preset's gains): a value given for one of them in a
+    parameter file or with ``-p`` is refused, so a run's gains at sample 0 are always those of
+    its recorded preset, and every later change is a recorded live change.
+
+    Args:
+        node: The node.
+        prefix: Section name (``smc``, ``pivf``, ``observer``).
+        values: The dataclass instance holding the start-up values.
+        names: Its writable fields.
+        source: Where the start-up values come from, for the messages (``preset tuned``).
+
+    Raises:
+        StartupError: If a start-up value is given for one of them.
+    """
+    for name in names:
+        key = f'{prefix}.{name}'
+        if key in node._parameter_overrides:
+            msg = (f'{node.get_name()}: parameter {key!r} comes from the {source} at start-up '
+                   'and cannot be given in a params file or with -p; change the preset (a '
+                   'preset YAML file), or set it during the run with ros2 param set')
+            raise StartupError(msg)
+        info = param_info(type(values), name)
+        declare_number(node, key, getattr(values, name), info.unit, (info.low, info.high),
+                       f'{info.description} (start-up value: the {source})' + LIVE_NOTE,
+                       read_only=False)
 
 
 #: Time modes.
