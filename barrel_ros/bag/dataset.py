@@ -34,6 +34,11 @@ unmatched. Offline and lockstep bags are stamped k·Ts exactly and their command
 receive times: no latency is reported. Missed samples are gaps in the encoder indices plus
 samples without a command, within the controlled segment.
 
+**Live tuning.** The changes the controller and observer applied during the run
+(``/barrel/controller/tuning``, ``/barrel/observer/tuning``) are :attr:`RunData.tuning`: the
+sample index each applies from and the new values, in sample order (the offline loop and
+``replay_offline`` apply them at the same samples).
+
 :func:`raw_messages` yields the raw CDR bytes of chosen topics in log-time order (for replay).
 """
 
@@ -60,6 +65,7 @@ from barrel_ros.bag.reader import (
     open_bag,
 )
 from barrel_ros.core import contract
+from barrel_ros.core.control.tuning import TuningChange, vector_values
 
 if TYPE_CHECKING:  # imported where a run configuration is parsed: the loop is heavy (numba)
     from barrel_ros.core.loop import RunConfig
@@ -221,6 +227,55 @@ class LoopTiming:
                 'max': float(self.latency.max())}
 
 
+#: The tuning topics and the node that publishes each.
+TUNING_TOPICS = ((contract.CONTROLLER_TUNING, 'controller'), (contract.OBSERVER_TUNING, 'observer'))
+
+
+@dataclasses.dataclass(frozen=True)
+class TuningEvent:
+    """A live change recorded in the bag.
+
+    Attributes:
+        node: ``controller`` or ``observer``.
+        change: The sample it applies from and the new values (SI).
+        stamp_ns: Header stamp of that sample [ns].
+    """
+
+    node: str
+    change: TuningChange
+    stamp_ns: int
+
+    def to_dict(self, time: float | None) -> dict[str, Any]:
+        """JSON form; ``time`` [s] is the sample's time in the run (``None``: outside it)."""
+        return {'node': self.node, 'sample': self.change.index, 't_s': time,
+                'values': dict(self.change.values)}
+
+
+def tuning_events(series: dict[str, TopicSeries], warnings: list[str]) -> tuple[TuningEvent, ...]:
+    """The live changes in a bag's tuning topics, in sample order.
+
+    A message without a sample index, or with no finite entry, is left out with a warning.
+    """
+    events = []
+    for topic, node in TUNING_TOPICS:
+        s = series.get(topic.name)
+        if s is None:
+            continue
+        names = s.field_names or tuple(topic.field_names)
+        bad = 0
+        for i in range(len(s)):
+            values = vector_values(names, s.values[i].tolist())
+            if s.index[i] < 0 or not values:
+                bad += 1
+                continue
+            events.append(TuningEvent(node, TuningChange(int(s.index[i]), values),
+                                      int(s.stamp_ns[i])))
+        if bad:
+            warnings.append(f'{topic.name}: left out {bad} messages without a sample index or '
+                            'a value')
+    return tuple(sorted(events, key=lambda e: (e.change.index, e.node)))
+
+
 @dataclasses.dataclass(frozen=True)
 class RunData:
     """One run, one row per encoder sample (SI units; NaN where a stream has no sample).
@@ -249,6 +304,7 @@ class RunData:
         streams: How each stream was joined and what was dropped, by topic.
         segment: The controlled segment the run was cut to.
         stamps_out_of_range: Encoder stamps out of range in the whole bag.
+        tuning: The live changes of gains and limits, in sample order.
     """
 
     path: Path
@@ -274,6 +330,7 @@ class RunData:
     streams: dict[str, StreamJoin] = dataclasses.field(default_factory=dict)
     segment: ControlledSegment | None = None
     stamps_out_of_range: int = 0
+    tuning: tuple[TuningEvent, ...] = ()
 
     def __len__(self) -> int:
         return int(self.index.shape[0])
@@ -467,6 +524,7 @@ def run_from_bag(bag: Bag) -> RunData:
                         f'{contract.VALVE_COMMAND.name}): no effort or chattering metrics')
 
     config, text = _config(series.get(contract.RUN_CONFIG.name), warnings)
+    tuning = tuning_events(series, warnings)
     timing = _timing(enc, base, seg, a, series.get(contract.CONTROLLER_STATE.name), bare,
                      command)
     if timing.missed_encoder:
@@ -482,7 +540,7 @@ def run_from_bag(bag: Bag) -> RunData:
         command=command, command_source=source, sliding=sliding, saturated=saturated,
         pressure_a=pa, pressure_b=pb, estimate=estimate, truth=truth, timing=timing,
         warnings=tuple(warnings), streams=streams, segment=segment,
-        stamps_out_of_range=bad_stamps)
+        stamps_out_of_range=bad_stamps, tuning=tuning)
 
 
 def _command(state: FloatArray | None, cmd: TopicSeries | None, reference: FloatArray | None,

@@ -11,6 +11,11 @@ recorder or the real rig through HIL) and writes into ``--out``:
   control voltage, port pressures, observer) and the balancing torque curve of the rig;
 * ``report.html``: one self-contained file with the tables and the figures.
 
+Live changes of gains and limits during the run (``ros2 param set``, recorded on the tuning
+topics) are marked: the text says at which sample and time each applied and what it set, and
+``metrics.json`` lists them under ``tuning_changes`` (node, sample, t_s, values); the metrics are
+still over the whole phases.
+
 The metrics table is printed too. Degrees, volts and MPa on the human side; e = θ − θd on the
 true angle where the bag has ground truth, else on the encoder angle. A partial bag (recorder
 killed, file truncated) is analysed up to its last complete chunk, with a warning; a bag that
@@ -219,10 +224,30 @@ def analysis_dict(a: Analysis, figures: dict[str, Path] | None = None) -> dict[s
             'latency_source': timing.latency_source or None, 'note': timing.note or None,
             'unmatched_commands': timing.unmatched_commands,
             'stamps_out_of_range': timing.stamps_out_of_range},
+        'tuning_changes': [e.to_dict(_event_time(run, e.change.index)) for e in run.tuning],
         'warnings': [*run.warnings, *a.warnings],
         'figures': {k: str(v) for k, v in (figures or {}).items()},
     })
     return doc
+
+
+def _event_time(run: RunData, index: int) -> float | None:
+    """Time [s] in the run of sample ``index`` (``None`` if the run does not have it)."""
+    i = int(np.searchsorted(run.index, index))
+    if i < len(run) and int(run.index[i]) == index:
+        return float(run.time[i])
+    return None
+
+
+def tuning_lines(run: RunData) -> list[str]:
+    """One line per live change: sample, time, node and the values it set."""
+    lines = []
+    for e in run.tuning:
+        t = _event_time(run, e.change.index)
+        when = f't = {t:.3f} s' if t is not None else 'outside the analysed samples'
+        values = ', '.join(f'{k} = {v:.6g}' for k, v in e.change.values.items())
+        lines.append(f'gains changed at sample {e.change.index} ({when}), {e.node}: {values}')
+    return lines
 
 
 def _fmt(x: float, digits: int = 3) -> str:
@@ -309,6 +334,7 @@ def terminal_report(a: Analysis) -> str:
                   text_table(('channel', 'RMS', 'max|err|', 'bias', 'unit'),
                              _observer_rows(a.observer))]
     lines += ['loop timing: ' + '; '.join(_timing_lines(run))]
+    lines += tuning_lines(run)
     lines += _data_lines(run)
     return '\n'.join(lines)
 
@@ -347,6 +373,8 @@ def html_sections(a: Analysis) -> list[tuple[str, str]]:
                          viz.html_table(('channel', 'RMS', 'max|err|', 'bias', 'unit'),
                                         _observer_rows(a.observer))))
     sections.append(('Loop timing', '<p>' + '<br>'.join(_timing_lines(run)) + '</p>'))
+    if run.tuning:
+        sections.append(('Live changes', '<p>' + '<br>'.join(tuning_lines(run)) + '</p>'))
     if _data_lines(run):
         sections.append(('Left out', '<p>' + '<br>'.join(_data_lines(run)) + '</p>'))
     if run.config_text:

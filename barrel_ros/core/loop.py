@@ -18,6 +18,11 @@ Steps 3 and 4 are the observer's and the controller node's safety rules, the sam
 run that trips them offline trips them in the nodes too.
 
 The observer runs whichever controller is active, so PIVF runs record estimates too.
+
+**Live changes** (``changes``, as recorded in a bag by the nodes: :mod:`barrel_ros.core.control.
+tuning`) apply at their sample index exactly as the nodes applied them: the observer's before it
+estimates sample k, the controller's before it computes command k; each is checked by the same
+rules as a ``ros2 param set`` (a change the nodes would refuse is an error naming it).
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ import dataclasses
 import json
 import math
 import warnings
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -48,6 +53,12 @@ from barrel_ros.core.control.safety import (
 )
 from barrel_ros.core.control.smc import ControlOutput, SlidingModeController
 from barrel_ros.core.control.trajectory import Reference, Trajectory, make_trajectory
+from barrel_ros.core.control.tuning import (
+    DesignBounds,
+    TuningChange,
+    controller_tuning,
+    observer_tuning,
+)
 from barrel_ros.core.errors import ParameterError
 from barrel_ros.core.rig.params import RigParameters, load_rig_parameters
 from barrel_ros.core.rig.plant import Measurement, RigEmulator, Truth
@@ -164,6 +175,7 @@ class SampleRecord:
         estimate: The observer's output.
         control: The controller's output (its ``u`` went to the plant).
         error_integral: The controller's integral of the error [rad·s].
+        tuning: The live changes applied from this sample on (controller's, observer's).
     """
 
     measurement: Measurement
@@ -172,6 +184,7 @@ class SampleRecord:
     estimate: Estimate
     control: ControlOutput
     error_integral: float
+    tuning: tuple[TuningChange, ...] = ()
 
 
 class ClosedLoop:
@@ -181,10 +194,12 @@ class ClosedLoop:
         config: The run.
         rig_params: Rig parameters (default: loaded from ``config.rig_params``).
         guard: The safety parameters (default: as the nodes' ``safety.*`` defaults).
+        changes: Live changes to apply at their sample (see the module docstring).
     """
 
     def __init__(self, config: RunConfig, *, rig_params: RigParameters | None = None,
-                 guard: GuardParams | None = None) -> None:
+                 guard: GuardParams | None = None,
+                 changes: Sequence[TuningChange] = ()) -> None:
         config.validate()
         self.config = config
         self.rig_params = rig_params or load_rig_parameters(config.rig_params)
@@ -210,13 +225,47 @@ class ClosedLoop:
         self.observer_guard = StreamGuard(self.guard.stale_periods, ts, limits)
         self.gate = CommandGate(StreamGuard(self.guard.stale_periods, ts, limits),
                                 self.guard.recovery_samples)
+        bounds = DesignBounds.for_preset(self.preset, self.rig_params.linkage.angle_max)
+        self.controller_tuning = controller_tuning(config.controller, self.preset.smc,
+                                                   self.preset.pivf, self.guard, bounds)
+        self.observer_tuning = observer_tuning(self.preset.observer, bounds)
+        self._changes: dict[int, list[TuningChange]] = {}
+        for change in changes:
+            self._changes.setdefault(change.index, []).append(change)
+
+    def _apply(self, k: int) -> tuple[TuningChange, ...]:
+        """Stage and apply the changes of sample ``k`` (observer's and controller's)."""
+        applied = []
+        for tuning in (self.observer_tuning, self.controller_tuning):
+            values = {key: v for c in self._changes[k] for key, v in c.values.items()
+                      if key in tuning.keys}
+            if not values:
+                continue
+            reason = tuning.stage(values)
+            if reason:
+                raise ParameterError(next(iter(values)), f'change at sample {k}: {reason}')
+            change = tuning.take(k)
+            assert change is not None
+            applied.append(change)
+        unknown = {key for c in self._changes[k] for key in c.values} - {
+            key for c in applied for key in c.values}
+        if unknown:
+            msg = (f'change at sample {k}: {sorted(unknown)} cannot change during a '
+                   f'{self.config.controller} run')
+            raise ParameterError(sorted(unknown)[0], msg)
+        self.observer.retune(self.observer_tuning.section('observer'))
+        law = 'smc' if isinstance(self.controller, SlidingModeController) else 'pivf'
+        self.controller.retune(self.controller_tuning.section(law))
+        self.guard = self.controller_tuning.section('safety')
+        return tuple(applied)
 
     def records(self) -> Iterator[SampleRecord]:
         """Run the loop, yielding one :class:`SampleRecord` per sample."""
         m = self._first
         ts = self.rig.sample_period
-        g = self.guard
         for k in range(self.samples):
+            applied = self._apply(k) if k in self._changes else ()
+            g = self.guard
             ref = self.trajectory.sample(k * ts)
             est = self._estimate(k, k * ts, m)
             if self.gate.sample(k, k * ts, m.angle, m.pressure_a, m.pressure_b, est.position,
@@ -234,7 +283,8 @@ class ClosedLoop:
                 if self.gate.event == Gate.FAULT:
                     self.controller.reset()
                 out = ControlOutput(0.0, math.nan, False, 0.0)
-            yield SampleRecord(m, self.rig.truth(), ref, est, out, self.controller.integral)
+            yield SampleRecord(m, self.rig.truth(), ref, est, out, self.controller.integral,
+                               applied)
             m = self.rig.step(out.u)
 
     def _estimate(self, k: int, t: float, m: Measurement) -> Estimate:
@@ -288,9 +338,13 @@ class RunResult:
 def run_closed_loop(config: RunConfig, *,
                     sink: Callable[[SampleRecord], None] | None = None,
                     rig_params: RigParameters | None = None,
-                    guard: GuardParams | None = None) -> RunResult:
-    """Run ``config`` as fast as possible; pass every sample to ``sink`` (e.g. a bag writer)."""
-    loop = ClosedLoop(config, rig_params=rig_params, guard=guard)
+                    guard: GuardParams | None = None,
+                    changes: Sequence[TuningChange] = ()) -> RunResult:
+    """Run ``config`` as fast as possible; pass every sample to ``sink`` (e.g. a bag writer).
+
+    ``changes``: live changes applied at their samples (see :class:`ClosedLoop`).
+    """
+    loop = ClosedLoop(config, rig_params=rig_params, guard=guard, changes=changes)
     rows = np.empty((loop.samples, 17))
     for i, r in enumerate(loop.records()):
         if sink is not None:
