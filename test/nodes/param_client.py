@@ -40,13 +40,19 @@ from sensor_msgs.msg import JointState
 from barrel_ros.core import contract
 
 
-def call(node: Node, executor: SingleThreadedExecutor, srv: Any, name: str, request: Any,
-         timeout: float) -> Any:
+def client_for(node: Node, srv: Any, name: str, timeout: float) -> Any:
     client = node.create_client(srv, name)
     deadline = time.monotonic() + timeout
     while not client.wait_for_service(timeout_sec=0.1):
         if time.monotonic() > deadline:
             raise SystemExit(f'param_client: no service {name} within {timeout} s')
+    return client
+
+
+def call(node: Node, executor: SingleThreadedExecutor, srv: Any, name: str, request: Any,
+         timeout: float, client: Any = None) -> Any:
+    client = client or client_for(node, srv, name, timeout)
+    deadline = time.monotonic() + timeout
     future = client.call_async(request)
     while not future.done():
         if time.monotonic() > deadline:
@@ -95,6 +101,10 @@ def main() -> int:
             doc: Any = dump(node, executor, args.target, args.timeout)
         else:
             seen: list[str] = []
+            srv, suffix = ((SetParametersAtomically, 'set_parameters_atomically') if args.atomic
+                           else (SetParameters, 'set_parameters'))
+            name = f'/{args.target}/{suffix}'
+            client = client_for(node, srv, name, args.timeout)
             if args.after_state:
                 node.create_subscription(
                     JointState, contract.CONTROLLER_STATE.name,
@@ -102,17 +112,11 @@ def main() -> int:
                     QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
                 deadline = time.monotonic() + args.timeout
                 while len(seen) < args.after_state and time.monotonic() < deadline:
-                    executor.spin_once(timeout_sec=0.05)
+                    executor.spin_once(timeout_sec=0.01)
             params = [parse(a).to_parameter_msg() for a in args.assignments]
-            if args.atomic:
-                res = call(node, executor, SetParametersAtomically,
-                           f'/{args.target}/set_parameters_atomically',
-                           SetParametersAtomically.Request(parameters=params), args.timeout)
-                results = [res.result]
-            else:
-                res = call(node, executor, SetParameters, f'/{args.target}/set_parameters',
-                           SetParameters.Request(parameters=params), args.timeout)
-                results = list(res.results)
+            res = call(node, executor, srv, name, srv.Request(parameters=params),
+                       args.timeout, client)
+            results = [res.result] if args.atomic else list(res.results)
             doc = {'after_sample': seen[-1] if seen else None,
                    'results': [{'successful': r.successful, 'reason': r.reason}
                                for r in results]}
