@@ -11,6 +11,12 @@ ground truth (emulator bags), and always the innovation y − ξ̂1 and the roug
 (sample-to-sample change), which is what rig data can still tell. Where the bag holds a recorded
 estimate, the largest difference to it is reported too (0 when the configuration is the run's).
 Units: ω0 and the pressure cutoff in rad/s, L in rad/s³; degrees in the table.
+
+**Live changes.** The observer changes the run made with ``ros2 param set`` (recorded on
+``/barrel/observer/tuning``) are applied at the samples the observer applied them, as it did
+(through the same checks), so the run's own configuration replays to a difference of 0 to the
+recorded estimate; a recorded change of a gain given on the command line replaces it from that
+sample on. ``--no-recorded-changes`` keeps the given tuning for the whole bag.
 """
 
 from __future__ import annotations
@@ -22,7 +28,7 @@ import json
 import math
 import sys
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +44,7 @@ from barrel_ros.core.analysis.observer_accuracy import SETTLE, ObserverAccuracy,
 from barrel_ros.core.config import build_section, param_info
 from barrel_ros.core.control.observer import ExtendedStateObserver, ObserverParams
 from barrel_ros.core.control.presets import ControllerPreset, load_preset
+from barrel_ros.core.control.tuning import DesignBounds, TuningChange, observer_tuning
 from barrel_ros.core.errors import BarrelError
 from barrel_ros.core.rig.params import load_rig_parameters
 
@@ -64,14 +71,17 @@ class ReplayResult:
 
 
 def replay_observer(run: RunData, params: ObserverParams, preset: ControllerPreset, *,
-                    settle: float = SETTLE) -> ReplayResult:
+                    settle: float = SETTLE, changes: Sequence[TuningChange] = ()
+                    ) -> ReplayResult:
     """Feed the run's encoder and pressures through an observer with ``params``.
 
     Samples with a missing angle or pressure are skipped (the observer holds its state; its
-    estimate there is NaN).
+    estimate there is NaN). ``changes`` (the run's observer changes) apply before the first
+    sample at or after their index, as in the node.
 
     Raises:
-        BagError: If the run has no pressure streams.
+        BagError: If the run has no pressure streams, or a change is one the observer node
+            would refuse.
     """
     if run.pressure_a is None or run.pressure_b is None:
         missing = [t.name for t, p in ((contract.PRESSURE_A, run.pressure_a),
@@ -80,10 +90,20 @@ def replay_observer(run: RunData, params: ObserverParams, preset: ControllerPres
                'still analysable: tracking (analyze) if the bag has the reference')
         raise BagError(msg)
     obs = ExtendedStateObserver(params, preset.plant, sample_time=run.sample_period)
+    tuning = observer_tuning(params, DesignBounds.for_preset(preset, math.inf))
+    pending = sorted(changes, key=lambda c: c.index)
     est = np.full((len(run), 4), np.nan)
     y, pa, pb = run.angle, run.pressure_a, run.pressure_b
     ok = np.isfinite(y) & np.isfinite(pa) & np.isfinite(pb)
     for k in np.flatnonzero(ok):
+        while pending and pending[0].index <= run.index[k]:
+            change = pending.pop(0)
+            reason = tuning.stage(change.values)
+            if reason:
+                raise BagError(f'{run.path}: recorded observer change at sample '
+                               f'{change.index}: {reason}')
+            tuning.take(change.index)
+            obs.retune(tuning.section('observer'))
         e = obs.update(float(y[k]), float(pa[k]), float(pb[k]))
         est[k] = (e.position, e.velocity, e.acceleration, e.disturbance)
     tr = run.truth
@@ -176,6 +196,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument('--settle', type=SETTLE_ARG, default=SETTLE,
                         help=f'start-up excluded from the errors [s], 0 … 86400 '
                         f'(default {SETTLE})')
+    parser.add_argument('--no-recorded-changes', action='store_true',
+                        help="ignore the run's live observer changes (ros2 param set)")
     parser.add_argument('--json', type=Path, help='write the results as JSON to this file')
     return parser.parse_args(argv)
 
@@ -188,11 +210,16 @@ def main(argv: list[str] | None = None) -> int:
         preset = _preset(run, args.preset, args.rig_params)
         grid = observer_grid(preset.observer, omega0=args.omega0,
                              levant_gain=args.levant_gain, pressure_cutoff=args.pressure_cutoff)
-        results = [replay_observer(run, p, preset, settle=args.settle) for p in grid]
+        changes = [] if args.no_recorded_changes else [
+            e.change for e in run.tuning if e.node == 'observer']
+        results = [replay_observer(run, p, preset, settle=args.settle, changes=changes)
+                   for p in grid]
         rows = [result_row(r) for r in results]
         if args.json:
             doc = {'bag': str(run.path), 'preset': preset.name,
                    'ground_truth': run.truth is not None, 'settle_s': args.settle,
+                   'recorded_changes': [{'sample': c.index, 'values': dict(c.values)}
+                                        for c in changes],
                    'results': rows}
             args.json.parent.mkdir(parents=True, exist_ok=True)
             args.json.write_text(json.dumps(doc, indent=2, allow_nan=False) + '\n')
@@ -206,6 +233,9 @@ def main(argv: list[str] | None = None) -> int:
     if run.timing.missed_encoder:
         print('replay_offline: warning: encoder gaps: the observer steps one sample per '
               'message, so estimates after a gap lag', file=sys.stderr)
+    for c in changes:
+        values = ', '.join(f'{k} = {v:.6g}' for k, v in c.values.items())
+        print(f'replay_offline: applying the recorded change at sample {c.index}: {values}')
     truth = run.truth is not None
     print(f'{run.title()}: preset {preset.name}, {len(run)} samples; errors RMS after '
           f'{args.settle:g} s' + ('' if truth else ' (no ground truth: innovation and '

@@ -40,8 +40,12 @@ def test_metadata_is_version_9_mcap_with_explicit_qos(bag: Path) -> None:
 
 def test_bag_has_every_recorded_topic_with_its_type_and_count(bag: Path) -> None:
     series = read_bag(bag)
-    assert set(series) == {t.name for t in contract.RECORDED}
+    # the tuning topics hold a message only where a live change applied: none here
+    tuning = {contract.CONTROLLER_TUNING.name, contract.OBSERVER_TUNING.name}
+    assert set(series) == {t.name for t in contract.RECORDED} - tuning
     for t in contract.RECORDED:
+        if t.name in tuning:
+            continue
         assert series[t.name].msgtype == t.msgtype
         if t.per_sample or t is contract.VALVE_COMMAND:
             assert len(series[t.name]) == SAMPLES, t.name

@@ -7,8 +7,11 @@ from pathlib import Path
 
 import pytest
 
+from barrel_ros.bag.offline import record_offline
 from barrel_ros.cli import replay_offline
 from barrel_ros.core import contract
+from barrel_ros.core.control.tuning import TuningChange
+from barrel_ros.core.loop import RunConfig
 from test.bag.synthetic import ptp_run, write_bag
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -69,3 +72,16 @@ def test_bag_without_pressures_is_exit_2(tmp_path: Path,
     err = capsys.readouterr().err
     assert '/barrel/pressure_a' in err
     assert 'observer needs both port pressures' in err
+
+
+def test_recorded_observer_changes_replay_at_their_sample(tmp_path: Path) -> None:
+    bag = tmp_path / 'tuned'
+    record_offline(RunConfig(trajectory='sine', seed=2, duration=2.0), bag,
+                   changes=[TuningChange(400, {'observer.omega0': 30.0})])
+    out = tmp_path / 'r.json'
+    assert replay_offline.main([str(bag), '--json', str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc['recorded_changes'] == [{'sample': 400, 'values': {'observer.omega0': 30.0}}]
+    assert doc['results'][0]['max_difference_to_recorded'] == [0.0, 0.0, 0.0, 0.0]
+    assert replay_offline.main([str(bag), '--json', str(out), '--no-recorded-changes']) == 0
+    assert max(json.loads(out.read_text())['results'][0]['max_difference_to_recorded']) > 0.0
