@@ -45,6 +45,17 @@
       # Largest possible |ξ̂3| and |d̂| of an estimate [1, 1e6] rad/s^2
       max_acceleration: 1000.0
 
+# Live tuning (README "Live tuning"): writable during a run with `ros2 param set`, checked
+# (range, Hurwitz surface, loop-gain bound, soft-limit order, ω0·T) and applied from the next
+# sample. Their start-up values come from the preset and may not be given here or with -p:
+#   controller (smc):  smc.k0 [1/s^3], smc.k1 [1/s^2], smc.k2 [1/s], smc.ks [1/s],
+#                      smc.ksw [rad/s^3], smc.epsilon [rad/s^2], smc.phi10 [rad/(s^3*V)],
+#                      smc.phi20 [rad/(s^3*Pa)], smc.cv [1/s^2]
+#   controller (pivf): pivf.kp [V/rad], pivf.ki [V/(rad*s)], pivf.kv [V*s/rad]
+#   observer:          observer.omega0 [rad/s], observer.levant_gain [rad/s^3],
+#                      observer.h1, observer.h2, observer.h3 [1]
+# The controller's safety.soft_min_angle and safety.soft_max_angle (above) are writable too.
+
 plant:
   ros__parameters:
     # Wait for /barrel/run_config and start where its trajectory starts, for its duration
