@@ -1,39 +1,76 @@
-"""Per-hop loop latency of a recorded real-time run, from the recorder's receive times.
+"""Per-hop loop latency of a real-time run: a listener that stamps every message's arrival.
 
-The recorder takes every stream raw, with the time DDS received each message (the bag's log
-time, system clock), and every per-sample message carries its sample's stamp (the plant's
-publication time, system clock): so for sample k the bag holds when the sample left the plant,
-when its last sensor message (port B) reached a reader, when its estimate did, and when the
-controller's state (the command's stamped copy) did. The differences split the loop into:
+The bag cannot tell: the recorder logs a stamped message at its header stamp (so a bag is the
+same wherever it was recorded). So this listener, a separate process on the run's domain,
+takes the per-sample streams raw (polled, no executor wake-up per message: it adds one reader
+per topic to the suite's writers, nothing else) and keeps, per sample k and topic, the time DDS
+received the message (system clock, as the plant's stamps). The differences split the loop:
 
-* ``plant_to_reader``: encoder stamp → recorder received the port-B pressure (the plant's
-  publication of the three sensor messages and one DDS hop);
+* ``plant_to_listener``: encoder stamp (the plant's publication) → port-B pressure received
+  (the plant publishes encoder, A, B in that order, then one DDS hop);
 * ``observer``: port B received → estimate received (the observer's wake-up, the join of three
   messages, the ESO step, the publication and one hop);
 * ``controller``: estimate received → controller state received (the controller's wake-up,
-  gate, law, two publications and one hop).
+  gate, law, two publications and one hop);
+* ``sample_to_state``: all of the above.
 
-Every hop includes one DDS delivery to the recorder (a polled reader at nice 10), which is
-about the same for each; on a loaded machine the recorder's receive thread adds its own delay.
+Every difference holds one DDS delivery to the listener, about the same for each; the plant's
+probe (``latency_log``) measures the real end, the command's arrival at the plant.
+
+usage: python bench/latency_hops.py --out FILE --duration S   (ROS_DOMAIN_ID of the run)
 """
 
 from __future__ import annotations
 
+import argparse
+import json
+import sys
+import time
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from barrel_ros.bag.reader import read_bag
-from barrel_ros.core import contract
+TOPICS = {'encoder': '/barrel/encoder', 'pressure_b': '/barrel/pressure_b',
+          'estimate': '/barrel/estimate', 'state': '/barrel/controller/state'}
 
 
-def _by_index(series: Any) -> dict[int, int]:
-    out: dict[int, int] = {}
-    for k, t in zip(series.index.tolist(), series.log_ns.tolist(), strict=True):
-        if k >= 0 and k not in out:
-            out[k] = int(t)
-    return out
+def listen(out: Path, duration: float) -> None:
+    """Record (topic, sample index, stamp, receive time) for ``duration`` seconds to ``out``."""
+    import rclpy  # noqa: PLC0415
+    from rclpy.utilities import try_shutdown  # noqa: PLC0415
+    from sensor_msgs.msg import FluidPressure, JointState  # noqa: PLC0415
+
+    from barrel_ros.core import contract  # noqa: PLC0415
+    from barrel_ros.nodes import conversions as cv  # noqa: PLC0415
+    from barrel_ros.nodes.runtime.polled import take_all  # noqa: PLC0415
+    from barrel_ros.nodes.runtime.qos import reader_qos  # noqa: PLC0415
+    from barrel_ros.nodes.runtime.suite_node import SuiteNode  # noqa: PLC0415
+
+    rclpy.init()
+    node = SuiteNode('latency_listener')
+    types = {'pressure_b': FluidPressure}
+    subs = {name: node.create_polled_subscription(
+        types.get(name, JointState), topic,
+        reader_qos(contract.topic(topic), lockstep=True, depth=2000))
+        for name, topic in TOPICS.items()}
+    rows: dict[str, list[tuple[int, int, int]]] = {name: [] for name in TOPICS}
+    end = time.monotonic() + duration
+    try:
+        while time.monotonic() < end:
+            time.sleep(0.02)
+            for name, sub in subs.items():
+                for data, info in take_all(sub):
+                    if name == 'pressure_b':
+                        m = cv.decode_fluid_pressure(data)
+                        k, stamp = cv.index_of_text(m.frame_id), m.stamp_ns
+                    else:
+                        j = cv.decode_joint_positions(data)
+                        k, stamp = cv.index_of_text(j.frame_id), j.stamp_ns
+                    rows[name].append((k, stamp, int(info['received_timestamp'])))
+    finally:
+        node.destroy_node()  # type: ignore[no-untyped-call]
+        try_shutdown()
+    out.write_text(json.dumps(rows), encoding='utf-8')
 
 
 def _stats(ns: list[int]) -> dict[str, float]:
@@ -44,18 +81,37 @@ def _stats(ns: list[int]) -> dict[str, float]:
             'p99': float(np.percentile(ms, 99)), 'n': int(ms.size)}
 
 
-def hop_latencies(bag: Path) -> dict[str, dict[str, float]]:
-    """p50/p90/p99 [ms] of each hop of the loop (see the module docstring)."""
-    ros = read_bag(bag)
-    enc = ros[contract.ENCODER.name]
-    stamp = {k: int(s) for k, s in zip(enc.index.tolist(), enc.stamp_ns.tolist(), strict=True)}
-    pb = _by_index(ros[contract.PRESSURE_B.name])
-    est = _by_index(ros[contract.ESTIMATE.name])
-    state = _by_index(ros[contract.CONTROLLER_STATE.name])
-    common = sorted(set(stamp) & set(pb) & set(est) & set(state))
+def hop_latencies(path: Path) -> dict[str, dict[str, float]]:
+    """p50/p90/p99 [ms] of each hop (see the module docstring) from a listener's file."""
+    rows = json.loads(path.read_text(encoding='utf-8'))
+
+    def first(name: str, col: int) -> dict[int, int]:
+        out: dict[int, int] = {}
+        for row in rows[name]:
+            out.setdefault(int(row[0]), int(row[col]))
+        return out
+
+    stamp = first('encoder', 1)
+    pb, est, state = first('pressure_b', 2), first('estimate', 2), first('state', 2)
+    common = sorted(set(stamp) & set(pb) & set(est) & set(state) - {-1})
     return {
-        'plant_to_reader': _stats([pb[k] - stamp[k] for k in common]),
+        'plant_to_listener': _stats([pb[k] - stamp[k] for k in common]),
         'observer': _stats([est[k] - pb[k] for k in common]),
         'controller': _stats([state[k] - est[k] for k in common]),
         'sample_to_state': _stats([state[k] - stamp[k] for k in common]),
     }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Listen, then print the hop latencies."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--out', type=Path, required=True, help='receive-time log (JSON)')
+    parser.add_argument('--duration', type=float, required=True, help='listen this long [s]')
+    args = parser.parse_args(argv)
+    listen(args.out, args.duration)
+    print(json.dumps(hop_latencies(args.out), indent=2))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

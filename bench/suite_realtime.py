@@ -29,6 +29,7 @@ import argparse
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
 import tempfile
@@ -43,11 +44,13 @@ from suite_run import (
     LAUNCH,
     TS,
     cpu_ticks,
+    free_domain,
     launch_realtime,
     node_pids,
     probe_params,
     read_latency_log,
     stats_ms,
+    suite_env,
     wait_start,
 )
 
@@ -62,6 +65,8 @@ CONFIGS: dict[str, list[str]] = {
     'grouped': ['--group', 'observer+controller', '--no-rt'],
     'separate-fifo': ['--group', 'none', '--rt-priority', '20'],
     'grouped-fifo': ['--group', 'observer+controller', '--rt-priority', '20'],
+    'grouped2-fifo': ['--group', 'observer+controller,trajectory+recorder', '--rt-priority',
+                      '20'],
     'all-fifo': ['--group', 'all', '--rt-priority', '20'],  # lockstep only
 }
 #: Configurations that exist only in lockstep (the plant shares a process only there).
@@ -81,12 +86,22 @@ def _plant_events(log: Path) -> dict[str, float]:
 
 
 def realtime(duration: float, work: Path, launch_args: list[str]) -> dict[str, Any]:
-    """Run the suite in real time and measure it."""
+    """Run the suite in real time and measure it (the hop listener on its domain)."""
     work.mkdir(parents=True, exist_ok=True)
     bag = work / 'realtime'
     params, lat_file = probe_params(work)
     logs = Path(f'{bag}.logs')
-    proc = launch_realtime(bag, duration, launch_args, params)
+    domain = free_domain(150, 230)
+    proc = launch_realtime(bag, duration, launch_args, params, domain=domain)
+    hops_file = work / 'hops.json'
+    # the listener's DDS threads stamp the arrivals: under SCHED_FIFO where permitted, so
+    # its own scheduling does not show as the suite's latency
+    fifo = ['chrt', '-f', '20'] if subprocess.run(['chrt', '-f', '20', 'true'],
+                                                  check=False).returncode == 0 else []
+    listener = subprocess.Popen(
+        [*fifo, sys.executable, str(Path(__file__).with_name('latency_hops.py')), '--out',
+         str(hops_file), '--duration', str(duration + 5.0)], env=suite_env(domain),
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     wait_start(proc, logs / 'plant.log', 120)
     time.sleep(min(1.0, duration / 10))
     pids = node_pids(logs)
@@ -96,7 +111,12 @@ def realtime(duration: float, work: Path, launch_args: list[str]) -> dict[str, A
     c1 = {n: cpu_ticks(p) for n, p in pids.items()}
     elapsed = time.monotonic() - t0
     rc = proc.wait(timeout=duration + 120)
-    hops = hop_latencies(bag) if (bag / 'metadata.yaml').is_file() else {}
+    try:
+        listener.wait(timeout=60)
+    except subprocess.TimeoutExpired:
+        os.killpg(listener.pid, signal.SIGKILL)
+        listener.wait()
+    hops = hop_latencies(hops_file) if hops_file.is_file() else {}
     cpu = {n: 100.0 * (c1[n] - c0[n]) / CLK / elapsed for n in c0}
     log = read_latency_log(lat_file)
     lat_ms = log.latency_ms

@@ -1,6 +1,8 @@
 """Fixtures for the node tests: real executables, real processes, real DDS.
 
-Every test gets its own random ROS_DOMAIN_ID in 10–100 and ROS_AUTOMATIC_DISCOVERY_RANGE=
+Every test gets its own random ROS_DOMAIN_ID in 101–149 (:data:`TEST_DOMAINS`: never one that
+``barrel_launch`` picks by itself, 10–100, nor the soak benchmark's, 150–230, so a launch of
+another run on this machine cannot land on a test's domain) and ROS_AUTOMATIC_DISCOVERY_RANGE=
 LOCALHOST; every process it starts runs in its own process group (session), and only those
 groups are signalled and reaped at teardown.
 """
@@ -23,6 +25,9 @@ from ament_index_python.packages import get_package_prefix
 ROOT = Path(__file__).resolve().parents[2]
 LAUNCH = ROOT / 'scripts' / 'barrel_launch'
 STANDIN = Path(__file__).with_name('rig_standin.py')
+#: The domains a test's own processes use (inclusive): outside barrel_launch's free-domain
+#: range (10–100) and the soak benchmark's (150–230).
+TEST_DOMAINS = (101, 149)
 
 
 def exe(name: str) -> Path:
@@ -79,7 +84,7 @@ class Processes:
 def ros_env() -> dict[str, str]:
     """The environment of one test: its own domain, localhost discovery."""
     env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(random.randint(10, 100))
+    env['ROS_DOMAIN_ID'] = str(random.randint(*TEST_DOMAINS))
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env.pop('ROS_STATIC_PEERS', None)
     env['PYTHONUNBUFFERED'] = '1'

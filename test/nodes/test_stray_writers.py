@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import random
 import signal
 from pathlib import Path
 
@@ -26,17 +25,6 @@ from .test_faults import by_index
 
 STRAY = Path(__file__).with_name('stray_topics.py')
 SAMPLES = 2000  # --duration 4
-
-
-@pytest.fixture
-def ros_env() -> dict[str, str]:
-    """Domains 150–230 for these runs: away from the other tests' (10–100) and free_domain's."""
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(random.randint(150, 230))
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env.pop('ROS_STATIC_PEERS', None)
-    env['PYTHONUNBUFFERED'] = '1'
-    return env
 
 
 def stray_run(procs: Processes, ros_env: dict[str, str], tmp_path: Path, *faults: str
