@@ -47,7 +47,12 @@
 
 plant:
   ros__parameters:
-    # Wait for /barrel/run_config and start where its trajectory starts, for its duration
+    # Start as a node of a launched run (barrel_launch sets it true in its run.yaml): wait
+    # for the run config and the other nodes of suite_nodes; false: stream at once from
+    # initial_angle, holding 0 V until commanded, as the rig does
+    start_handshake: false
+    # With start_handshake: wait for /barrel/run_config and start where its trajectory
+    # starts, for its duration (false: initial_angle and duration)
     initial_angle_from_run_config: true
     # Benchmark probe: per-sample latency log JSON ('' = off)
     latency_log: ''
@@ -59,9 +64,9 @@ plant:
     command_limit: 10.0
     # Lockstep: longest wait for the command of a sample [0.01, 3600] s
     lockstep_timeout: 10.0
-    # Longest wait for the run config and the other nodes [0, 3600] s
+    # With start_handshake: longest wait for the run config and the other nodes [0, 3600] s
     start_timeout: 60.0
-    # Wait after every subscriber is matched before sample 0 [0, 60] s
+    # With start_handshake: wait after every subscriber is matched before sample 0 [0, 60] s
     start_settle: 0.2
     # Lockstep: publish /clock every this many samples [1, 1000] samples
     clock_every: 50

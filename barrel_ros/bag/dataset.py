@@ -470,8 +470,8 @@ def run_from_bag(bag: Bag) -> RunData:
     timing = _timing(enc, base, seg, a, series.get(contract.CONTROLLER_STATE.name), bare,
                      command)
     if timing.missed_encoder:
-        warnings.append(f'{timing.missed_encoder} encoder samples missing between '
-                        f'{timing.first_index} and {timing.last_index}')
+        warnings.append(f"the rig's stream lost {timing.missed_encoder} samples: encoder "
+                        f'index gaps between {timing.first_index} and {timing.last_index}')
     if timing.unmatched_commands:
         warnings.append(f'{contract.VALVE_COMMAND.name}: {timing.unmatched_commands} commands '
                         f'match no {contract.CONTROLLER_STATE.name} (extra commands: a 0 V at '

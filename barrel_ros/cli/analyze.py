@@ -260,7 +260,11 @@ def _timing_lines(run: RunData) -> list[str]:
     lines = [f'samples {t.samples} (k = {t.first_index} … {t.last_index}), missed {t.missed} '
              f'({t.missed_encoder} encoder gaps, {t.missing_command} without command); '
              f'period p50 {_fmt(t.period_p50)} ms, p99 {_fmt(t.period_p99)} ms, max '
-             f'{_fmt(t.period_max)} ms']
+             f'{_fmt(t.period_max)} ms',
+             f"the rig's stream lost {t.missed_encoder} of "
+             f'{t.last_index - t.first_index + 1} samples (index gaps: frames the rig or the '
+             "emulator's late ticks dropped, or lost before the recorder)"
+             if t.missed_encoder else "the rig's stream lost no sample (no index gap)"]
     if t.stamps_out_of_range:
         lines.append(f'{t.stamps_out_of_range} encoder stamps out of range (not timed)')
     lat = t.latency_percentiles()

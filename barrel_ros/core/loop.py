@@ -126,6 +126,25 @@ class RunConfig:
             raise ParameterError('duration', f'must be a positive number of seconds, got '
                                              f'{self.duration!r}')
 
+    def samples(self, sample_period: float) -> int:
+        """The run's length in samples: ``round(duration / sample_period)``.
+
+        The duration is :attr:`duration`, or the trajectory's own when it is ``None`` (the plant
+        node and the offline loop count a run's samples this way).
+
+        Args:
+            sample_period: Ts [s].
+
+        Raises:
+            ParameterError: If the configuration is invalid (:meth:`validate`).
+            TrajectoryError: If the trajectory's parameters are (from the core's check).
+        """
+        self.validate()
+        if self.duration is not None:
+            return round(self.duration / sample_period)
+        nominal = make_trajectory(self.trajectory, self.trajectory_params, check=False)
+        return round(nominal.duration / sample_period)
+
     def to_json(self) -> str:
         """JSON text of the configuration plus the package version."""
         data = dataclasses.asdict(self)

@@ -31,6 +31,12 @@ the rule the offline loop applies too):
   for a moment: references are published ahead) is waited for; once none came for
   ``safety.stale_periods`` samples (the trajectory ended or stopped), every sample gets 0 V,
   with a WARN, so the valve never holds a command of a run that has ended.
+* **The end of the run** (real time, :class:`~barrel_ros.nodes.runtime.run_end.RunEnd`): the
+  run config says how many samples the run has, the first reference where it starts. Once
+  the run's last sample was handled (its command published), the run is complete: 0 V, OK
+  ``run complete``, and a sensor stream that stops from then on is the end of the run, not a
+  fault; every sample after the last one (the real rig streams on) gets 0 V at once, outside
+  the run. A stream that stops before the last sample is the stale-stream fault above.
 * A message whose ``frame_id`` is not a sample index is counted and dropped.
 * Soft angle limits: at or beyond ``safety.soft_max_angle`` a raising command (or at
   ``safety.soft_min_angle`` a lowering one) is replaced by 0 V, with a WARN.
@@ -77,6 +83,7 @@ from barrel_ros.nodes.runtime.join import SampleSlots
 from barrel_ros.nodes.runtime.loop import run
 from barrel_ros.nodes.runtime.params import declare_common, declare_section
 from barrel_ros.nodes.runtime.qos import publisher_qos, reader_qos
+from barrel_ros.nodes.runtime.run_end import RunEnd
 from barrel_ros.nodes.runtime.suite_node import SuiteNode
 
 USAGE = """usage: controller [--ros-args --params-file FILE -p name:=value ...]
@@ -138,6 +145,13 @@ class ControllerNode(SuiteNode):
         self.commands = 0
         self.zero_commands = 0
         self.soft_limited = 0
+        #: Real time: the run's last sample (from the run config and the first reference).
+        self.run_end = None if self.lockstep else RunEnd(self, c.sample_period, c.run_id)
+        #: The run's last sample was handled: a stream that ends now is the end of the run.
+        self.reached_last = False
+        self.run_completed = False
+        #: Samples after the run's last (the rig streams on): 0 V each.
+        self.after_run = 0
         self._zero = wire.encode_float64(0.0)
         self._state = wire.NamedVectorEncoder(contract.CONTROLLER_STATE.field_names)
         self.pub_cmd = self.create_publisher(
@@ -170,8 +184,11 @@ class ControllerNode(SuiteNode):
             'malformed_messages': str(self._slots.malformed + self.undecodable),
             'late_messages': str(self._slots.stale), 'stream_resets': str(self._slots.resets),
             'conflicting_messages': str(self._slots.conflicts),
-            'controlling': 'no' if self.gate.faulted or not self.ran else 'yes',
-            'last_sample': str(self._slots.done)}
+            'controlling': 'no' if self.gate.faulted or not self.ran or self.reached_last
+            else 'yes',
+            'last_sample': str(self._slots.done), 'after_run': str(self.after_run),
+            'run_last_sample': str(self.run_end.last) if self.run_end is not None
+            and self.run_end.last is not None else 'unknown'}
 
     # ------------------------------------------------------------------ inputs
     def _slot_callback(self, slot: int) -> Callable[[bytes], None]:
@@ -189,6 +206,19 @@ class ControllerNode(SuiteNode):
 
     def _take(self, msg: wire.JointPositions, slot: int, topic: str) -> None:
         k = cv.index_of_text(msg.frame_id)
+        run_end = self.run_end
+        if run_end is not None and k >= 0:
+            if slot == _REF:
+                run_end.saw_reference(k)
+            elif run_end.after(k):
+                self._after_run(k, msg)
+                return
+        self._join(k, msg, slot, topic)
+        if self.reached_last and not self.run_completed:
+            self._run_complete()  # after the last sample's own command
+
+    def _join(self, k: int, msg: wire.JointPositions, slot: int, topic: str) -> None:
+        """Store message ``msg`` of sample ``k``; handle the sample once it is complete."""
         slots = self._slots
         entry = slots.put(k, slot, msg)
         if entry is None:
@@ -210,7 +240,7 @@ class ControllerNode(SuiteNode):
         if entry[_VERDICT] is None:
             entry[_VERDICT] = self._check_sample(k, est)
             if entry[_VERDICT] == _ZERO:
-                self._slots.close(k)
+                self._close(k)
                 self._publish_zero(est)
                 return
         if entry[_REF] is None:
@@ -221,14 +251,14 @@ class ControllerNode(SuiteNode):
                     or k - self._last_referenced <= self.safety.stale_periods):
                 return
             self.no_reference += 1
-            self._slots.close(k)
+            self._close(k)
             self._publish_zero(est)
             if self.diag.level == OK:
                 self.diag.set(WARN, f'no reference since sample {self._last_referenced} (the '
                                     'trajectory ended or stopped): 0 V')
             return
         conflict = k in slots.conflicted
-        slots.close(k)
+        self._close(k)
         if conflict:
             self.gate.faults += 1
             self.law.reset()
@@ -237,6 +267,38 @@ class ControllerNode(SuiteNode):
             self._publish_zero(est)
             return
         self._control(est, entry[_REF])
+
+    def _close(self, k: int) -> None:
+        """Sample ``k`` is handled (whatever its command)."""
+        self._slots.close(k)
+        if self.run_end is not None and self.run_end.is_last(k):
+            self.reached_last = True
+
+    def _after_run(self, k: int, est: wire.JointPositions) -> None:
+        """Sample ``k`` comes after the run's last (the rig streams on): 0 V, outside the run.
+
+        The run is complete once the stream went past its last sample in sequence (the last
+        one itself may have been lost); a stray index far ahead during the run is not its end.
+        """
+        self.after_run += 1
+        self._publish_zero(est)
+        if not self.reached_last and k - self._slots.done <= self.safety.stale_periods:
+            self.reached_last = True
+        if self.reached_last:
+            self._run_complete()
+
+    def _run_complete(self) -> None:
+        """The run's last sample was handled: 0 V, OK, and no stale rule from now on."""
+        if self.run_completed:
+            return
+        self.run_completed = True
+        self.reached_last = True
+        self.deadline = None
+        if self.after_run == 0:
+            self._command(0.0)  # the valve does not hold the last sample's command
+            self.zero_commands += 1
+        assert self.run_end is not None
+        self.diag.set(OK, f'{self.run_end.describe()}: valve at 0 V', publish_now=True)
 
     def _check_sample(self, k: int, est: wire.JointPositions) -> str:
         """The gate's decision for sample ``k``: :data:`_CONTROL` or :data:`_ZERO`."""
@@ -273,7 +335,13 @@ class ControllerNode(SuiteNode):
             self.wake_loop()
 
     def on_deadline(self, now: float) -> None:
-        """Real time: no sample for ``stale_periods`` periods → 0 V, then 0 V every period."""
+        """Real time: no sample for ``stale_periods`` periods → 0 V, then 0 V every period.
+
+        After the run's last sample, the stream ending is the end of the run (0 V, OK).
+        """
+        if self.reached_last:
+            self._run_complete()
+            return
         if not self.gate.stale(now):
             last = self.guard.last_arrival
             self.deadline = None if last is None else last + self.guard.stale_after

@@ -15,6 +15,12 @@ sees them and commands 0 V), is never integrated, raises ERROR with the reason, 
 stream; after a break (also an index jump of more than ``safety.stale_periods`` ahead or any
 jump back, or as long a silence) the observer is re-initialised from the next valid sample, as
 at start-up. A message whose ``frame_id`` is not a sample index is counted and dropped.
+
+The end of the run (real time, :class:`~barrel_ros.nodes.runtime.run_end.RunEnd`): the run
+config says how many samples the run has; the first reference says where it starts (read
+from a polled subscription to ``/barrel/reference`` until the first one came, then dropped).
+Once the run's last sample was handled, the run is complete (OK, ``run complete``) and a
+stream that stops is the end of the run, not a stale stream (ERROR).
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ import time
 import warnings
 from collections.abc import Callable
 
+from rclpy.subscription import Subscription
 from sensor_msgs.msg import FluidPressure, JointState
 
 from barrel_ros.core import contract
@@ -37,7 +44,9 @@ from barrel_ros.nodes.runtime.diagnostics import ERROR, OK, WARN, Diagnostics
 from barrel_ros.nodes.runtime.join import SampleSlots
 from barrel_ros.nodes.runtime.loop import run
 from barrel_ros.nodes.runtime.params import declare_common, declare_section
+from barrel_ros.nodes.runtime.polled import take_all
 from barrel_ros.nodes.runtime.qos import publisher_qos, reader_qos
+from barrel_ros.nodes.runtime.run_end import RunEnd
 from barrel_ros.nodes.runtime.suite_node import SuiteNode
 
 USAGE = """usage: observer [--ros-args --params-file FILE -p name:=value ...]
@@ -89,6 +98,14 @@ class ObserverNode(SuiteNode):
             mtype, topic.name, self._slot_callback(slot, decode),
             reader_qos(topic, self.lockstep),
             raw=True)) for slot, (topic, mtype, decode) in enumerate(inputs)]
+        #: Real time: the run's last sample; the first reference is taken from a polled
+        #: subscription, dropped once it came (it costs nothing while the run goes on).
+        self.run_end = None if self.lockstep else RunEnd(self, c.sample_period, c.run_id)
+        self._references: Subscription | None = None if self.lockstep else \
+            self.create_polled_subscription(JointState, contract.REFERENCE.name,
+                                            reader_qos(contract.REFERENCE, False, depth=BUFFER))
+        #: The run's last sample was handled: a stream that ends now is the end of the run.
+        self.reached_last = False
         self.diag = Diagnostics(self, 'barrel_ros/observer')
         self.setup_links(self.diag, [(contract.ESTIMATE, self.pub)], subs)
         self.diag.refresh = self._refresh
@@ -96,7 +113,8 @@ class ObserverNode(SuiteNode):
 
     def _refresh(self) -> None:
         now = self._now(None)
-        if not self.lockstep and self.guard.is_stale(now) and self.diag.level < ERROR:
+        if (not self.lockstep and not self.reached_last and self.guard.is_stale(now)
+                and self.diag.level < ERROR):
             self.diag.level, self.diag.message = ERROR, 'sensor stream is stale'
         slots = self._slots
         self.diag.values = {'estimates': str(self.estimates), 'restarts': str(self.restarts),
@@ -145,11 +163,32 @@ class ObserverNode(SuiteNode):
         if entry[0] is None or entry[1] is None or entry[2] is None:
             return
         self._slots.close(k)
+        if self._references is not None:
+            self._first_reference()
         enc, pa, pb = entry
         assert isinstance(enc, wire.JointPositions)
         assert isinstance(pa, wire.FluidPressureFields)
         assert isinstance(pb, wire.FluidPressureFields)
         self._process(k, enc, pa, pb)
+        if self.run_end is not None and self.run_end.is_last(k):
+            self.reached_last = True
+            self.diag.set(OK, f'{self.run_end.describe()}: the stream may end now',
+                          publish_now=True)
+
+    def _first_reference(self) -> None:
+        """Take the references that came; once one did, the run's first sample is known."""
+        assert self._references is not None
+        assert self.run_end is not None
+        for data, _ in take_all(self._references):
+            try:
+                k = cv.index_of_text(cv.decode_joint_positions(data).frame_id)
+            except wire.WireError:
+                continue
+            if k >= 0:
+                self.run_end.saw_reference(k)
+        if self.run_end.first is not None:
+            self.destroy_polled_subscription(self._references)
+            self._references = None
 
     def _process(self, k: int, enc: wire.JointPositions, pa: wire.FluidPressureFields,
                  pb: wire.FluidPressureFields) -> None:

@@ -15,20 +15,33 @@ holds the rig's hold voltage, as the emulator starts at rest).
 Time modes:
 
 * ``realtime``: every 2 ms on the steady clock (a deadline of the spin loop, on an absolute
-  schedule; a tick more than a period late is counted and the schedule moves on) the plant
-  takes the commands that arrived since the last tick (the last valid one is held, as a DAQ
-  samples its input; commands are polled, so they never wake the plant) and steps the
-  emulator.
+  schedule) the plant takes the commands that arrived since the last tick (the last valid one
+  is held, as a DAQ samples its input; commands are polled, so they never wake the plant) and
+  steps the emulator. The emulated time never stretches: a tick that comes more than a period
+  late integrates every period that elapsed (each with the command the DAQ had at its
+  deadline, by the commands' receive times) and publishes only the sample the time says, so
+  the samples in between are an index gap, as a DAQ's dropped frames (counted in
+  ``dropped_samples``; ``late_ticks`` counts the late ticks). The run's last sample is always
+  published. A stall longer than :data:`CATCH_UP_LIMIT` (a suspended process) is integrated
+  up to that limit; the clock then restarts from the wall clock, with a WARN.
 * ``lockstep``: the plant publishes ``/clock`` (sample time k·Ts), publishes sample k and steps
   to k+1 only when the command for k has arrived; no command within ``lockstep_timeout`` stops
   the run with an error (exit 1). The run is then a pure function of the seed and parameters.
 
-Start-up: with ``initial_angle_from_run_config`` the plant waits for the latched
-``/barrel/run_config`` (published by the trajectory node) and starts the barrel at rest where
-that trajectory starts, for the run's number of samples, exactly as the offline loop does. It
+Start-up, alone (the default, as the rig does): the plant streams at once from
+``initial_angle`` at rest, holding 0 V until valve commands arrive (the watchdog applies once
+commanded), until stopped or for ``duration`` seconds if that is positive.
+
+Start-up of a launched run (``start_handshake``, which ``barrel_launch`` sets): with
+``initial_angle_from_run_config`` the plant waits for the latched ``/barrel/run_config``
+(published by the trajectory node) and starts the barrel at rest where that trajectory starts,
+holding the hold voltage, for the run's number of samples, exactly as the offline loop does. It
 starts publishing only when every node of ``suite_nodes`` reports on /diagnostics that its
 links are matched (:class:`~barrel_ros.nodes.runtime.SuiteNode`) and its own are, then waits
 ``start_settle`` more seconds, so sample 0 reaches every node.
+
+Either way the compiled kernel is loaded (or compiled) while the node is built, before it
+reports ready, so sample 1 does not wait for numba.
 """
 
 from __future__ import annotations
@@ -74,9 +87,16 @@ USAGE = """usage: plant [--ros-args --params-file FILE -p name:=value ...]
 The barrel rig emulator node. Publishes /barrel/encoder, /barrel/pressure_a, /barrel/pressure_b,
 /barrel/ground_truth (emulator only), /diagnostics and, in lockstep mode, /clock; subscribes to
 /barrel/valve_command and /barrel/run_config. Parameters (ros2 param describe plant <name>):
-mode, seed, rig_params, duration, initial_angle_from_run_config, initial_angle,
-watchdog_timeout, command_limit, lockstep_timeout, start_timeout, start_settle, clock_every,
-suite_nodes, latency_log. See config/suite.yaml."""
+mode, seed, rig_params, duration, start_handshake, initial_angle_from_run_config,
+initial_angle, watchdog_timeout, command_limit, lockstep_timeout, start_timeout, start_settle,
+clock_every, suite_nodes, latency_log. See config/suite.yaml.
+
+Alone (no parameters) it streams at once from initial_angle, holding 0 V until commanded;
+barrel_launch sets start_handshake (wait for the run config and the other nodes)."""
+
+#: Longest stall the real-time tick catches up on [s]: beyond it (a suspended process, not
+#: load) the emulated clock restarts from the wall clock rather than integrate for long.
+CATCH_UP_LIMIT = 5.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -88,8 +108,10 @@ class PlantSettings:
         watchdog_timeout: No valid command for this long → hold 0 V [s].
         command_limit: Commands beyond ±this are clamped (and counted) [V].
         lockstep_timeout: Lockstep: no command for a sample within this → stop with an error [s].
-        start_timeout: Longest wait for the run config and the other nodes [s].
-        start_settle: Extra wait once everything is matched, for the other nodes' links [s].
+        start_timeout: With ``start_handshake``: longest wait for the run config and the
+            other nodes [s].
+        start_settle: With ``start_handshake``: extra wait once everything is matched, for
+            the other nodes' links [s].
         clock_every: Lockstep: publish /clock every this many samples.
         diagnostics_period: /diagnostics period [s] (node clock).
     """
@@ -120,10 +142,18 @@ class PlantNode(SuiteNode):
         self.common = declare_common(self)
         s = PlantSettings(**declare_section(self, PlantSettings))
         self.settings = s
-        self.from_run_config = declare_bool(
+        self.handshake = declare_bool(
+            self, 'start_handshake', False,
+            'Start as a node of a launched run (barrel_launch sets it): wait for the run config '
+            '(initial_angle_from_run_config) and for every node of suite_nodes to report its '
+            'links matched, then start_settle (false: stream at once from initial_angle, '
+            'holding 0 V until commanded, as the rig does)')
+        from_run_config = declare_bool(
             self, 'initial_angle_from_run_config', True,
-            'Wait for /barrel/run_config and start where its trajectory starts, for its '
-            'duration (false: initial_angle and duration parameters)')
+            'With start_handshake: wait for /barrel/run_config and start where its trajectory '
+            'starts, for its duration (false: initial_angle and duration parameters)')
+        #: Wait for the run config (only in a launched run: alone, the plant never waits).
+        self.from_run_config = self.handshake and from_run_config
         self.latency_log = declare_string(
             self, 'latency_log', '',
             "Benchmark: write per-sample loop latency and tick times to this JSON file ('' = off)")
@@ -131,6 +161,10 @@ class PlantNode(SuiteNode):
         self.lockstep = c.mode == 'lockstep'
         self._system_clock = not self.get_parameter('use_sim_time').value
         self.rig = RigEmulator(c.rig, seed=c.seed)
+        # numba compiles (or loads from its cache) the kernel now, before the node reports
+        # ready: at the first step it took 0.7 s (12-50 ms from the cache), and the
+        # controller's stale rule tripped at the start of runs
+        self.rig.warm_up()
         self.ts = c.sample_period
         self._ts_ns = round(self.ts * contract.NS)
         sd = c.rig.sensors.pressure_noise * c.rig.sensors.pressure_range
@@ -171,8 +205,9 @@ class PlantNode(SuiteNode):
                                      (contract.PRESSURE_B, self.pub_pb),
                                      (contract.GROUND_TRUTH, self.pub_truth)],
                          [(contract.VALVE_COMMAND, self.sub_cmd), (contract.RUN_CONFIG, sub_cfg)])
-        # the start-up handshake; dropped at sample 0
-        self.watch_peers(self.suite_nodes)
+        # the start-up handshake (launched runs only); dropped at sample 0
+        if self.handshake:
+            self.watch_peers(self.suite_nodes)
 
         self.samples: int | None = None  # None: run until stopped
         self.initial_angle: float | None = None if self.from_run_config else s.initial_angle
@@ -188,6 +223,10 @@ class PlantNode(SuiteNode):
         self.watchdog_active = False
         self.missed_ticks = 0
         self.ticks = 0
+        #: Real time: samples integrated but not published (late ticks: index gaps).
+        self.dropped_samples = 0
+        #: Real time: stalls beyond CATCH_UP_LIMIT after which the clock restarted.
+        self.clock_restarts = 0
         self._cmd_since_tick = 0
         self._commanded = False
         self._last_valid = time.monotonic()
@@ -211,7 +250,8 @@ class PlantNode(SuiteNode):
             if self.latency_log else None
         self.diag.values = {'mode': c.mode, 'seed': str(c.seed)}
         self.diag.refresh = self._update_diag_values
-        self.diag.set(OK, 'waiting for the run config and the other nodes', publish_now=True)
+        self.diag.set(OK, 'waiting for the run config and the other nodes' if self.handshake
+                      else 'starting', publish_now=True)
 
     # ------------------------------------------------------------------ start-up
     def _on_run_config(self, msg: String) -> None:
@@ -249,6 +289,9 @@ class PlantNode(SuiteNode):
     def _try_start(self) -> None:
         if self.started:
             return
+        if not self.handshake:
+            self._start()  # alone, as the rig: at once
+            return
         now = time.monotonic()
         waiting = 'the run config (/barrel/run_config)' if self.initial_angle is None else \
             self._links_ready()
@@ -264,16 +307,26 @@ class PlantNode(SuiteNode):
             self._matched_at = now
         if now - self._matched_at < self.settings.start_settle:
             return
+        self._start()
+
+    def _start(self) -> None:
+        """Publish sample 0 and start the clock."""
         self._start_timer.cancel()
         self.stop_watching_peers()
         assert self.initial_angle is not None
         m0 = self.rig.reset(self.initial_angle)
-        self.held = self.rig.hold_point.command
+        # a launched run starts holding, as the offline loop does; alone, the valve amplifier
+        # has had no command yet: 0 V (the emulator starts at rest, its I/O delay line full of
+        # the hold voltage)
+        self.held = self.rig.hold_point.command if self.handshake else 0.0
         self.started = True
         self.running = True
         self._last_valid = time.monotonic()
-        self.diag.set(OK, 'running', publish_now=True)
-        self.get_logger().info(f'{self.common.mode}: sample 0 at {m0.angle / _DEG:.3f}°')
+        self.diag.set(OK, 'running' if self.handshake else
+                      'running alone: holding 0 V until valve commands arrive',
+                      publish_now=True)
+        how = '' if self.handshake else ' (alone: no start-up handshake; holding 0 V)'
+        self.get_logger().info(f'{self.common.mode}: sample 0 at {m0.angle / _DEG:.3f}°{how}')
         self._publish(m0)
         if not self.lockstep:
             self._next_tick = time.monotonic() + self.ts
@@ -311,18 +364,37 @@ class PlantNode(SuiteNode):
             t.angle, t.velocity, t.acceleration, t.chamber_a, t.chamber_b, t.port_a, t.port_b,
             t.supply, t.spool, t.command, t.disturbance)))
 
+    def _left(self) -> int | None:
+        """Samples still to publish (None: until stopped)."""
+        return None if self.samples is None else self.samples - 1 - self.rig.index
+
+    def _finish_run(self) -> None:
+        self.awaiting = False
+        dropped = '' if self.lockstep else f', {self.dropped_samples} samples dropped (late ticks)'
+        reason = (f'run complete: {self.samples} samples ({(self.samples or 0) * self.ts:g} s), '
+                  f'{self.rejected} rejected / {self.clamped} clamped commands, '
+                  f'{self.watchdog_trips} watchdog trips{dropped}')
+        if self.diag.level == OK:
+            self.diag.set(OK, reason)
+        self.finish(EXIT_OK, reason)
+
     def _step(self) -> None:
-        k = self.rig.index
-        if self.samples is not None and k + 1 >= self.samples:
-            self.awaiting = False
-            self.finish(EXIT_OK, f'run complete: {self.samples} samples '
-                                         f'({self.samples * self.ts:g} s), '
-                                         f'{self.rejected} rejected / {self.clamped} clamped '
-                                         f'commands, {self.watchdog_trips} watchdog trips')
+        """Lockstep: the command of the latest sample came; publish the next (or finish)."""
+        left = self._left()
+        if left is not None and left <= 0:
+            self._finish_run()
             return
         self._publish(self.rig.step(self.held))
 
-    def _on_command(self, data: bytes, received_ns: int | None = None) -> None:
+    def _on_command(self, data: bytes, received_ns: int | None = None,
+                    at: float | None = None) -> None:
+        """Take one valve command (rejected, clamped or held).
+
+        Args:
+            data: The CDR bytes.
+            received_ns: When DDS received it [ns, system clock] (None: now).
+            at: When the DAQ took it [s, steady clock] (None: now).
+        """
         try:
             u = cv.decode_float64(data)
         except wire.WireError as err:
@@ -344,7 +416,7 @@ class PlantNode(SuiteNode):
                 u = math.copysign(limit, u)
             self.held = u
             self._commanded = True
-            self._last_valid = time.monotonic()
+            self._last_valid = time.monotonic() if at is None else at
             if self.watchdog_active:
                 self.watchdog_active = False
                 self.diag.set(OK, 'valve commands are back')
@@ -353,29 +425,32 @@ class PlantNode(SuiteNode):
             self._step()
 
     def on_deadline(self, now: float) -> None:
-        """Real time: the 2 ms tick is due (absolute schedule; late ticks are skipped)."""
-        nxt = self._next_tick + self.ts
-        if now >= nxt:  # more than a period late: count it, keep the phase
-            late = int((now - self._next_tick) / self.ts)
-            self.late_ticks += late
-            nxt = self._next_tick + (late + 1) * self.ts
-        self._next_tick = nxt
-        self.deadline = nxt
-        self._tick(now)
+        """Real time: the 2 ms tick is due (absolute schedule: the clock never stretches).
 
-    def _tick(self, now: float) -> None:
-        for data, info in take_all(self.sub_cmd):
-            self._on_command(data, int(info['received_timestamp']))
-        if self._sub_state is not None:
-            for data, _ in take_all(self._sub_state):
-                self._on_state(data)
-        self.ticks += 1
-        if self.latency_log:
-            self._tick_ns.append(time.monotonic_ns())
-        if self._cmd_since_tick == 0:
-            self.missed_ticks += 1
+        Every period whose deadline has passed is a sample: a tick that comes late integrates
+        them all and publishes the one the time says (see the module docstring).
+        """
+        first = self._next_tick
+        due = int((now - first) / self.ts) + 1  # deadlines passed: first, first + Ts, ...
+        if due > 1:
+            self.late_ticks += 1
+        limit = round(CATCH_UP_LIMIT / self.ts)
+        if due > limit:
+            self.clock_restarts += 1
+            self.diag.set(WARN, f'the plant was stalled for {(due - 1) * self.ts:.1f} s (more '
+                                f'than {CATCH_UP_LIMIT:g} s: a suspended process?): '
+                                f'{limit} periods integrated, the clock restarts from now')
+            due = limit
+            self._next_tick = now + self.ts
+        else:
+            self._next_tick = first + due * self.ts
+        self.deadline = self._next_tick
+        self._tick(now, first, due)
+
+    def _watchdog(self, t: float) -> None:
+        """Hold 0 V once no valid command came for ``watchdog_timeout`` before ``t`` [s]."""
         if (self._commanded and not self.watchdog_active
-                and now - self._last_valid > self.settings.watchdog_timeout):
+                and t - self._last_valid > self.settings.watchdog_timeout):
             self.watchdog_active = True
             self.watchdog_trips += 1
             self.held = 0.0
@@ -383,7 +458,45 @@ class PlantNode(SuiteNode):
                                  f'{self.settings.watchdog_timeout * 1e3:g} ms: holding 0 V')
         if self.watchdog_active:
             self.held = 0.0
-        self._step()
+
+    def _tick(self, now: float, first: float, due: int) -> None:
+        """Take the commands, integrate ``due`` periods (deadlines from ``first``), publish.
+
+        The periods before the last are the DAQ's dropped frames: each holds the command the
+        DAQ had at its deadline (the commands received before it, by their receive times).
+        """
+        taken = take_all(self.sub_cmd)
+        if self._sub_state is not None:
+            for data, _ in take_all(self._sub_state):
+                self._on_state(data)
+        self.ticks += 1
+        if self.latency_log:
+            self._tick_ns.append(time.monotonic_ns())
+        left = self._left()
+        if left is not None:
+            due = min(due, left)  # the run's last sample is always published
+        i = 0
+        if due > 1:
+            offset_ns = time.time_ns() - time.monotonic_ns()  # system clock - steady clock
+            for j in range(due - 1):
+                t_j = first + j * self.ts
+                limit_ns = round(t_j * contract.NS) + offset_ns
+                while i < len(taken) and 0 < taken[i][1]['received_timestamp'] <= limit_ns:
+                    data, info = taken[i]
+                    self._on_command(data, int(info['received_timestamp']), at=t_j)
+                    i += 1
+                self._watchdog(t_j)
+                self.rig.step(self.held)  # a dropped frame: integrated, never published
+                self.dropped_samples += 1
+        for data, info in taken[i:]:
+            self._on_command(data, int(info['received_timestamp']))
+        if self._cmd_since_tick == 0:
+            self.missed_ticks += 1
+        self._watchdog(now)
+        if left is not None and left <= 0:
+            self._finish_run()
+            return
+        self._publish(self.rig.step(self.held))
 
     def _check_lockstep(self) -> None:
         if self.started and self.awaiting and (
@@ -418,8 +531,8 @@ class PlantNode(SuiteNode):
             'sample': str(self.rig.index), 'commands': str(self.commands),
             'rejected_nonfinite': str(self.rejected), 'clamped': str(self.clamped),
             'watchdog_trips': str(self.watchdog_trips), 'missed_ticks': str(self.missed_ticks),
-            'late_ticks': str(self.late_ticks),
-            'held_command_V': f'{self.held:.4f}'})
+            'late_ticks': str(self.late_ticks), 'dropped_samples': str(self.dropped_samples),
+            'clock_restarts': str(self.clock_restarts), 'held_command_V': f'{self.held:.4f}'})
 
     def drain(self, executor: object) -> None:
         """Nothing queued matters once stopped."""
@@ -430,8 +543,9 @@ class PlantNode(SuiteNode):
         if self.latency_log:
             data = {'latencies': self._latencies, 'tick_ns': self._tick_ns,
                     'ticks': self.ticks, 'missed_ticks': self.missed_ticks,
-                    'late_ticks': self.late_ticks,
-                    'samples': self.rig.index + 1, 'commands': self.commands}
+                    'late_ticks': self.late_ticks, 'dropped_samples': self.dropped_samples,
+                    'samples': self.rig.index + 1 - self.dropped_samples,
+                    'last_index': self.rig.index, 'commands': self.commands}
             Path(self.latency_log).write_text(json.dumps(data), encoding='utf-8')
 
 

@@ -275,3 +275,18 @@ def test_every_refusal_names_the_file_and_the_cause(
     assert cause in line, line
     reason = line.split(f'{named}:', 1)[1]
     assert reason.strip(' ():;'), f'no reason given: {line!r}'
+
+
+def test_the_report_says_how_many_samples_the_rigs_stream_lost(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bag = write_bag(tmp_path / 'gaps', ptp_run(), config=CONFIG, skip=(50, 51, 52, 400))
+    assert analyze.main([str(bag), '--no-figures', '--out', str(tmp_path / 'out')]) == 0
+    out = capsys.readouterr()
+    n = ptp_run().n
+    assert f"the rig's stream lost 4 of {n} samples" in out.out
+    assert "the rig's stream lost 4 samples" in out.err  # the warning
+    doc = json.loads((tmp_path / 'out' / 'metrics.json').read_text())
+    assert doc['timing']['missed_encoder'] == 4
+    clean = write_bag(tmp_path / 'clean', ptp_run(), config=CONFIG)
+    assert analyze.main([str(clean), '--no-figures', '--out', str(tmp_path / 'o2')]) == 0
+    assert "the rig's stream lost no sample" in capsys.readouterr().out

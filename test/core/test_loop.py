@@ -92,3 +92,12 @@ def test_nominal_plant_follows_the_rig_parameters() -> None:
                                                math.cos(params.linkage.psi0 + 0.6)))
     # 30 L/min at 3.5 MPa per land and 10 V
     assert nominal.valve_flow_gain == pytest.approx(5e-4 / math.sqrt(3.5e6) / 10.0)
+
+
+def test_a_run_config_counts_its_samples_as_the_offline_loop_does() -> None:
+    ts = 0.002
+    for cfg in (RunConfig('ptp'), RunConfig('sine', duration=3.0), RunConfig('multisine')):
+        assert cfg.samples(ts) == ClosedLoop(cfg).samples
+    assert RunConfig('sine', duration=3.0).samples(ts) == 1500
+    with pytest.raises(ParameterError, match='duration'):
+        RunConfig(duration=-1.0).samples(ts)

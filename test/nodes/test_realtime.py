@@ -1,7 +1,8 @@
 """A short real-time run at 500 Hz through the launch script: the loop ran and recorded.
 
 No timing figures are asserted (that is bench/suite_realtime.py's job), only that every sample
-was published and recorded, that commands came back and that the run tracked.
+the plant published was recorded (the samples its late ticks dropped are the only gaps), that
+commands came back and that the run tracked.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from barrel_ros.bag.reader import read_bag
 from barrel_ros.core import contract
 
 from .conftest import Processes, run_launch
+from .test_safety import diagnostics
 
 
 def test_realtime_run_closes_the_loop_and_records_every_topic(
@@ -25,11 +27,18 @@ def test_realtime_run_closes_the_loop_and_records_every_topic(
     ros = read_bag(bag)
     samples = 750
     enc = ros[contract.ENCODER.name]
-    assert len(enc) == samples
-    assert np.array_equal(enc.index, np.arange(samples))
+    # the emulated rig's clock never stretches: a late tick drops samples (an index gap, as a
+    # DAQ's dropped frames, counted by the plant), it never delays the rest of the run
+    plant = [v for name, _, _, v in diagnostics(bag) if name == 'barrel_ros/plant'][-1]
+    dropped = int(plant['dropped_samples'])
+    assert dropped < samples // 2, f'{dropped} samples dropped'
+    assert len(enc) == samples - dropped
+    assert enc.index[0] == 0
+    assert enc.index[-1] == samples - 1  # the run's last sample is always published
+    assert np.all(np.diff(enc.index) > 0)
     assert np.all(np.diff(enc.stamp_ns) > 0)
     for t in (contract.PRESSURE_A, contract.PRESSURE_B, contract.GROUND_TRUTH):
-        assert len(ros[t.name]) == samples, t.name
+        assert np.array_equal(ros[t.name].index, enc.index), t.name
     state = ros[contract.CONTROLLER_STATE.name]
     assert len(state) > samples // 2
     assert set(state.index.tolist()) <= set(enc.index.tolist())
@@ -40,6 +49,7 @@ def test_realtime_run_closes_the_loop_and_records_every_topic(
     truth = ros[contract.GROUND_TRUTH.name].column('theta')
     ref = ros[contract.REFERENCE.name]
     xd = dict(zip(ref.index.tolist(), ref.column('xd').tolist(), strict=True))
-    err = [abs(truth[k] - xd[k]) for k in range(samples) if k in xd]
+    kept = enc.index.tolist()
+    err = [abs(t - xd[k]) for k, t in zip(kept, truth.tolist(), strict=True) if k in xd]
     assert np.degrees(max(err)) < 1.0
     assert len(ros[contract.RUN_CONFIG.name]) == 1

@@ -127,8 +127,8 @@ def test_plant_never_integrates_nan_clamps_out_of_range_and_watchdog_holds_zero(
     rec = procs.node('recorder', f'bag:={bag}', 'suite_nodes:=[plant,recorder]')
     wait_for(lambda: '[recorder]: started' in procs.output('recorder'), 60, 'the recorder')
     cmd = procs.start([PYTHON, '-c', COMMANDER, '600'], 'commander')
-    plant = procs.node('plant', 'initial_angle_from_run_config:=false', 'duration:=3.0',
-                       'watchdog_timeout:=0.05', 'suite_nodes:=[plant,recorder]')
+    plant = procs.node('plant', 'start_handshake:=true', 'initial_angle_from_run_config:=false',
+                       'duration:=3.0', 'watchdog_timeout:=0.05', 'suite_nodes:=[plant,recorder]')
     assert plant.wait(timeout=120) == 0, procs.output('plant')
     assert cmd.wait(timeout=60) == 0, procs.output('commander')
     assert Processes.stop(rec) == 130  # stopped by SIGINT: 128 + 2

@@ -248,6 +248,25 @@ class RigEmulator:
         return self._measure()
 
     # ------------------------------------------------------------------ stepping
+    def warm_up(self) -> None:
+        """Compile the compiled kernel now (or load it from numba's cache), changing nothing.
+
+        numba compiles :func:`kernel.rk4_sample` at its first call: about 0.7 s (12 ms from a
+        warm cache), far more than a sample period. Call this before sample 0 (the plant node
+        does, before it reports ready) so that no sample pays for it. It integrates one
+        sample on scratch copies of the state; the emulator's state, command queue, index and
+        noise generator are untouched.
+        """
+        x = self._x.copy()
+        work = np.zeros_like(self._work)
+        h = self.sample_period / self.substeps
+        kernel.rk4_sample(x, self._applied, 0.0, self.substeps, h, self.constants,
+                          self._bal_x, self._bal_p, work)
+        kernel.rhs(x, np.zeros_like(self._dx), self._applied, 0.0, self.constants,
+                   self._bal_x, self._bal_p)
+        stroke, _ = kernel.linkage(float(x[kernel.THETA]), self.constants)
+        kernel.balancing_pressure(stroke, self._bal_x, self._bal_p)
+
     def step(self, command: float, *, torque_ext: float = 0.0) -> Measurement:
         """Advance one sample period and return the measurement at its end.
 

@@ -95,6 +95,11 @@ class SuiteNode(Node):
         self._polled = (*self._polled, sub)
         return sub
 
+    def destroy_polled_subscription(self, sub: Subscription) -> None:
+        """Destroy a polled subscription that is no longer read (DDS stops delivering it)."""
+        self._polled = tuple(p for p in self._polled if p is not sub)
+        self.destroy_subscription(sub)
+
     # ------------------------------------------------------------------ start-up links
     def setup_links(self, diag: Diagnostics, pubs: Sequence[tuple[contract.Topic, Any]],
                     subs: Sequence[tuple[contract.Topic, Any]]) -> None:

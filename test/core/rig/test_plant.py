@@ -190,3 +190,19 @@ def test_halving_the_step_changes_a_sine_run_negligibly(params: RigParameters) -
     assert diff[2] < 10e3
     # the run really moved: the comparison is not between two resting states
     assert np.ptp(default[:, 0]) > 2.0 * DEG
+
+
+def test_warm_up_changes_nothing_the_next_samples_are_those_of_a_fresh_emulator(
+        params: RigParameters) -> None:
+    def run(warm: bool) -> list[tuple[int, float, float, float]]:
+        rig = RigEmulator(params, seed=4)
+        rig.reset(30.0 * DEG)
+        if warm:
+            rig.warm_up()
+        out = []
+        for k in range(50):
+            m = rig.step(rig.hold_point.command + 0.5 * math.sin(0.1 * k))
+            out.append((m.index, m.encoder_count, m.pressure_a, rig.truth().velocity))
+        return out
+
+    assert run(warm=True) == run(warm=False)  # bit for bit: state, queue, noise untouched
