@@ -276,8 +276,7 @@ class PlantNode(SuiteNode):
                         f'the run config has seed {cfg.seed} but parameter seed is '
                         f'{self.common.seed}; give both the same value (the /** section)')
             return
-        duration = cfg.duration if cfg.duration is not None else start.duration
-        self.samples = round(duration / self.ts)
+        self.samples = cfg.samples(self.ts)  # as the controller and observer count them
         self.initial_angle = start.initial_angle
         self.get_logger().info(f'run config: {cfg.trajectory}/{cfg.controller}/{cfg.preset} '
                                f'seed {cfg.seed}, {self.samples} samples, start at '

@@ -67,7 +67,8 @@ def test_impossible_angle_and_pressures_from_a_second_writer_get_zero_volts_and_
         window = [u[k] for k in range(j, j + RECOVERY) if k in u]
         assert window, fault
         assert all(v == 0.0 for v in window), (fault, window)
-        after = [u[k] for k in range(j + RECOVERY + 1, j + RECOVERY + 40) if k in u]
+        # the next 40 samples there are (a late tick of the plant drops samples: index gaps)
+        after = [u[k] for k in sorted(u) if k > j + RECOVERY][:40]
         assert any(v != 0.0 for v in after), ('control did not resume', fault)
         near = [abs(u[k]) for k in range(j - 5, j + 500) if k in u]
         assert max(near) < 10.0, ('one impossible sample drove the valve to full scale', fault)
@@ -99,7 +100,8 @@ def test_malformed_far_ahead_indices_and_negative_stamps_crash_nothing_and_end_n
     u = by_index(ros[contract.CONTROLLER_STATE.name], 'u')
     ahead = next(int(str(f['at'])) for f in done if f['kind'] == 'ahead')
     resumed = [u[k] for k in range(ahead + 40, ahead + 200) if k in u]
-    assert len(resumed) > 100, 'commands stopped after a sample index far ahead'
+    present = [k for k in enc.index.tolist() if ahead + 40 <= k < ahead + 200]  # not dropped
+    assert len(resumed) > 0.6 * len(present), 'commands stopped after a sample index far ahead'
     assert any(v != 0.0 for v in resumed), \
         'a sample index far ahead stopped control for the rest of the run'
     obs = statuses(bag, 'observer')[-1]
