@@ -176,7 +176,8 @@ class LatencyLog:
         samples: Samples published.
         ticks: Ticks run.
         missed_ticks: Ticks at which no command had arrived since the previous one.
-        late_ticks: Ticks skipped because the tick came more than a period late.
+        late_ticks: Ticks that came more than a period late (each integrated the periods
+            that elapsed and published only the last: the others are dropped samples).
         commands: Commands received.
     """
 

@@ -31,12 +31,13 @@ the rule the offline loop applies too):
   for a moment: references are published ahead) is waited for; once none came for
   ``safety.stale_periods`` samples (the trajectory ended or stopped), every sample gets 0 V,
   with a WARN, so the valve never holds a command of a run that has ended.
-* **The end of the run** (real time, :class:`~barrel_ros.nodes.runtime.run_end.RunEnd`): the
-  run config says how many samples the run has, the first reference where it starts. Once
-  the run's last sample was handled (its command published), the run is complete: 0 V, OK
-  ``run complete``, and a sensor stream that stops from then on is the end of the run, not a
-  fault; every sample after the last one (the real rig streams on) gets 0 V at once, outside
-  the run. A stream that stops before the last sample is the stale-stream fault above.
+* **The end of the run** (:class:`~barrel_ros.nodes.runtime.run_end.RunEnd`; in lockstep it
+  only changes the status): the run config says how many samples the run has, the first
+  reference where it starts. Once the run's last sample was handled (its command published),
+  the run is complete: 0 V, OK ``run complete``, and a sensor stream that stops from then on
+  is the end of the run, not a fault; every sample after the last one (the real rig streams
+  on) gets 0 V at once, outside the run. A stream that stops before the last sample is the
+  stale-stream fault above.
 * A message whose ``frame_id`` is not a sample index is counted and dropped.
 * Soft angle limits: at or beyond ``safety.soft_max_angle`` a raising command (or at
   ``safety.soft_min_angle`` a lowering one) is replaced by 0 V, with a WARN.
@@ -145,8 +146,10 @@ class ControllerNode(SuiteNode):
         self.commands = 0
         self.zero_commands = 0
         self.soft_limited = 0
-        #: Real time: the run's last sample (from the run config and the first reference).
-        self.run_end = None if self.lockstep else RunEnd(self, c.sample_period, c.run_id)
+        #: The run's last sample (from the run config and the first reference). In lockstep
+        #: it only changes the status: nothing comes after the last sample, and nothing is
+        #: published that the offline loop does not.
+        self.run_end: RunEnd | None = RunEnd(self, c.sample_period, c.run_id)
         #: The run's last sample was handled: a stream that ends now is the end of the run.
         self.reached_last = False
         self.run_completed = False
@@ -294,11 +297,14 @@ class ControllerNode(SuiteNode):
         self.run_completed = True
         self.reached_last = True
         self.deadline = None
-        if self.after_run == 0:
+        if self.after_run == 0 and not self.lockstep:
             self._command(0.0)  # the valve does not hold the last sample's command
             self.zero_commands += 1
         assert self.run_end is not None
-        self.diag.set(OK, f'{self.run_end.describe()}: valve at 0 V', publish_now=True)
+        message = f'{self.run_end.describe()}: valve at 0 V'
+        if self.diag.level == OK:  # (else set() logs it, as 'back to OK')
+            self.get_logger().info(message)
+        self.diag.set(OK, message, publish_now=True)
 
     def _check_sample(self, k: int, est: wire.JointPositions) -> str:
         """The gate's decision for sample ``k``: :data:`_CONTROL` or :data:`_ZERO`."""

@@ -16,7 +16,7 @@ stream; after a break (also an index jump of more than ``safety.stale_periods`` 
 jump back, or as long a silence) the observer is re-initialised from the next valid sample, as
 at start-up. A message whose ``frame_id`` is not a sample index is counted and dropped.
 
-The end of the run (real time, :class:`~barrel_ros.nodes.runtime.run_end.RunEnd`): the run
+The end of the run (:class:`~barrel_ros.nodes.runtime.run_end.RunEnd`): the run
 config says how many samples the run has; the first reference says where it starts (read
 from a polled subscription to ``/barrel/reference`` until the first one came, then dropped).
 Once the run's last sample was handled, the run is complete (OK, ``run complete``) and a
@@ -98,12 +98,12 @@ class ObserverNode(SuiteNode):
             mtype, topic.name, self._slot_callback(slot, decode),
             reader_qos(topic, self.lockstep),
             raw=True)) for slot, (topic, mtype, decode) in enumerate(inputs)]
-        #: Real time: the run's last sample; the first reference is taken from a polled
-        #: subscription, dropped once it came (it costs nothing while the run goes on).
-        self.run_end = None if self.lockstep else RunEnd(self, c.sample_period, c.run_id)
-        self._references: Subscription | None = None if self.lockstep else \
-            self.create_polled_subscription(JointState, contract.REFERENCE.name,
-                                            reader_qos(contract.REFERENCE, False, depth=BUFFER))
+        #: The run's last sample; the first reference is taken from a polled subscription
+        #: (best effort: it never holds the writer up), dropped once it came.
+        self.run_end: RunEnd | None = RunEnd(self, c.sample_period, c.run_id)
+        self._references: Subscription | None = self.create_polled_subscription(
+            JointState, contract.REFERENCE.name,
+            reader_qos(contract.REFERENCE, False, depth=BUFFER))
         #: The run's last sample was handled: a stream that ends now is the end of the run.
         self.reached_last = False
         self.diag = Diagnostics(self, 'barrel_ros/observer')
@@ -172,8 +172,10 @@ class ObserverNode(SuiteNode):
         self._process(k, enc, pa, pb)
         if self.run_end is not None and self.run_end.is_last(k):
             self.reached_last = True
-            self.diag.set(OK, f'{self.run_end.describe()}: the stream may end now',
-                          publish_now=True)
+            message = f'{self.run_end.describe()}: the stream may end now'
+            if self.diag.level == OK:  # (else set() logs it, as 'back to OK')
+                self.get_logger().info(message)
+            self.diag.set(OK, message, publish_now=True)
 
     def _first_reference(self) -> None:
         """Take the references that came; once one did, the run's first sample is known."""

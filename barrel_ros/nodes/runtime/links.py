@@ -29,11 +29,13 @@ SUBSCRIBERS: dict[str, frozenset[str]] = {
     contract.PRESSURE_A.name: frozenset({'observer', 'recorder'}),
     contract.PRESSURE_B.name: frozenset({'observer', 'recorder'}),
     contract.GROUND_TRUTH.name: frozenset({'recorder'}),
-    contract.REFERENCE.name: frozenset({'controller', 'recorder'}),
+    # the observer reads it until the first reference came (runtime.run_end: the run's start)
+    contract.REFERENCE.name: frozenset({'controller', 'observer', 'recorder'}),
     contract.ESTIMATE.name: frozenset({'controller', 'recorder'}),
     contract.VALVE_COMMAND.name: frozenset({'plant', 'recorder'}),
     contract.CONTROLLER_STATE.name: frozenset({'recorder'}),
-    contract.RUN_CONFIG.name: frozenset({'plant', 'recorder'}),
+    # the controller and the observer read the run's length from it (runtime.run_end)
+    contract.RUN_CONFIG.name: frozenset({'plant', 'recorder', 'controller', 'observer'}),
 }
 #: Which node publishes each topic in this suite (the run config comes from the trajectory).
 PUBLISHER: dict[str, str] = {**{t.name: t.publisher for t in contract.TOPICS},

@@ -9,8 +9,12 @@ every sample from the run's first, k0, on. So the last sample is k0 + samples âˆ
 the lowest reference index seen. A node that has handled that sample treats a stream that
 ends as the end of the run (OK, ``run complete``) and, with the real rig, which streams on,
 the controller gives every sample after it 0 V (outside the run). A stream that stops before
-the last sample was handled is still a fault. Real time only: in lockstep no rule watches
-the time between samples, and nothing comes after the last.
+the last sample was handled is still a fault. In lockstep no rule watches the time between
+samples and nothing comes after the last sample: there it only changes the status (``run
+complete``). The controller and the observer are among the run config's readers, and the
+observer among the references', in the start-up wiring
+(:data:`~barrel_ros.nodes.runtime.links.SUBSCRIBERS`): their extra subscriptions never stand
+in for a reader the start-up check waits for.
 
 The run configuration is hostile input like any other: one that is not valid, or one of
 another run (``run_id``), is ignored (the plant and the recorder refuse it and stop the run);
