@@ -22,6 +22,8 @@ import argparse
 import json
 import os
 import re
+import shutil
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -68,8 +70,6 @@ def _events(log: Path) -> list[tuple[float, str]]:
 
 def one_run(work: Path, duration: float, cold: bool, domain: int | None) -> dict[str, Any]:
     """One launch (on ``domain``, or one barrel_launch picks); its start-up figures."""
-    import subprocess  # noqa: PLC0415
-
     removed = clear_kernel_cache() if cold else 0
     bag = work / 'run'
     params, lat_file = probe_params(work)
@@ -92,8 +92,8 @@ def one_run(work: Path, duration: float, cold: bool, domain: int | None) -> dict
         'sample 0')), float('nan'))
     stale = [int(m.group(1)) for _, msg in _events(logs / 'controller.log')
              if (m := _STALE.search(msg))]
-    for p in (work / 'run', logs):
-        subprocess.run(['rm', '-rf', str(p)], check=False)
+    shutil.rmtree(bag, ignore_errors=True)
+    shutil.rmtree(logs, ignore_errors=True)
     return {
         'exit_status': rc, 'numba_cache_files_removed': removed,
         'first_sample': first,

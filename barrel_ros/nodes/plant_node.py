@@ -10,7 +10,8 @@ Safety, as the valve amplifier would behave: NaN/inf commands are rejected (the 
 stays held) and out-of-range commands are clamped to ±``command_limit``; both are counted in
 the diagnostics and never integrated. Once commanded, with no valid command for
 ``watchdog_timeout`` the plant holds 0 V until commands return (before the first command it
-holds the rig's hold voltage, as the emulator starts at rest).
+holds 0 V alone, and the rig's hold voltage in a launched run, as the offline loop does: the
+emulator starts at rest).
 
 Time modes:
 
@@ -465,9 +466,6 @@ class PlantNode(SuiteNode):
         DAQ had at its deadline (the commands received before it, by their receive times).
         """
         taken = take_all(self.sub_cmd)
-        if self._sub_state is not None:
-            for data, _ in take_all(self._sub_state):
-                self._on_state(data)
         self.ticks += 1
         if self.latency_log:
             self._tick_ns.append(time.monotonic_ns())
@@ -489,6 +487,9 @@ class PlantNode(SuiteNode):
                 self.dropped_samples += 1
         for data, info in taken[i:]:
             self._on_command(data, int(info['received_timestamp']))
+        if self._sub_state is not None:  # the probe: after the commands it pairs them with
+            for data, _ in take_all(self._sub_state):
+                self._on_state(data)
         if self._cmd_since_tick == 0:
             self.missed_ticks += 1
         self._watchdog(now)
