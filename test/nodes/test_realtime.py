@@ -7,6 +7,7 @@ commands came back and that the run tracked.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -21,8 +22,11 @@ from .test_safety import diagnostics
 def test_realtime_run_closes_the_loop_and_records_every_topic(
         procs: Processes, tmp_path: Path) -> None:
     bag = tmp_path / 'bag'
+    probe = tmp_path / 'latency.json'  # the benchmarks' latency probe, on as they run it
+    params = tmp_path / 'probe.yaml'
+    params.write_text(f"plant:\n  ros__parameters:\n    latency_log: '{probe}'\n")
     rc, out = run_launch(procs, '--mode', 'realtime', '--duration', '1.5', '--seed', '2',
-                         '--bag', str(bag))
+                         '--bag', str(bag), '--params-file', str(params))
     assert rc == 0, out
     ros = read_bag(bag)
     samples = 750
@@ -52,3 +56,7 @@ def test_realtime_run_closes_the_loop_and_records_every_topic(
     err = [abs(t - xd[k]) for k, t in zip(kept, truth.tolist(), strict=True) if k in xd]
     assert np.degrees(max(err)) < 1.0
     assert len(ros[contract.RUN_CONFIG.name]) == 1
+    # the probe pairs the commands with the samples they answer (bench/suite_run.py)
+    log = json.loads(probe.read_text())
+    assert log['samples'] == len(enc)
+    assert len(log['latencies']) >= len(state) // 2
