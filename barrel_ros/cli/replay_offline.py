@@ -68,7 +68,8 @@ def replay_observer(run: RunData, params: ObserverParams, preset: ControllerPres
     """Feed the run's encoder and pressures through an observer with ``params``.
 
     Samples with a missing angle or pressure are skipped (the observer holds its state; its
-    estimate there is NaN).
+    estimate there is NaN); the observer's prediction spans them and every index gap (the
+    rig's dropped frames), as the observer node's does.
 
     Raises:
         BagError: If the run has no pressure streams.
@@ -83,8 +84,12 @@ def replay_observer(run: RunData, params: ObserverParams, preset: ControllerPres
     est = np.full((len(run), 4), np.nan)
     y, pa, pb = run.angle, run.pressure_a, run.pressure_b
     ok = np.isfinite(y) & np.isfinite(pa) & np.isfinite(pb)
+    index = run.index
+    previous: int | None = None
     for k in np.flatnonzero(ok):
-        e = obs.update(float(y[k]), float(pa[k]), float(pb[k]))
+        periods = 1 if previous is None else max(1, int(index[k] - index[previous]))
+        previous = int(k)
+        e = obs.update(float(y[k]), float(pa[k]), float(pb[k]), periods)
         est[k] = (e.position, e.velocity, e.acceleration, e.disturbance)
     tr = run.truth
     acc = observer_accuracy(
@@ -204,8 +209,8 @@ def main(argv: list[str] | None = None) -> int:
     for note in run.warnings:
         print(f'replay_offline: warning: {note}', file=sys.stderr)
     if run.timing.missed_encoder:
-        print('replay_offline: warning: encoder gaps: the observer steps one sample per '
-              'message, so estimates after a gap lag', file=sys.stderr)
+        print(f'replay_offline: note: {run.timing.missed_encoder} encoder gaps: the '
+              "observer's prediction spans them", file=sys.stderr)
     truth = run.truth is not None
     print(f'{run.title()}: preset {preset.name}, {len(run)} samples; errors RMS after '
           f'{args.settle:g} s' + ('' if truth else ' (no ground truth: innovation and '

@@ -15,6 +15,8 @@ sees them and commands 0 V), is never integrated, raises ERROR with the reason, 
 stream; after a break (also an index jump of more than ``safety.stale_periods`` ahead or any
 jump back, or as long a silence) the observer is re-initialised from the next valid sample, as
 at start-up. A message whose ``frame_id`` is not a sample index is counted and dropped.
+Samples missing in sequence (the rig's dropped frames, fewer than ``safety.stale_periods``) are
+periods the observer's prediction spans (``ExtendedStateObserver.update(..., periods)``).
 
 The end of the run (:class:`~barrel_ros.nodes.runtime.run_end.RunEnd`): the run
 config says how many samples the run has; the first reference says where it starts (read
@@ -199,6 +201,7 @@ class ObserverNode(SuiteNode):
         p2 = cv.gauge(float(pb.fluid_pressure), self.atm)
         conflict = k in self._slots.conflicted
         nan = math.nan
+        previous = self.guard.last_index
         verdict = self.guard.sample(k, self._now(enc), *((nan, nan, nan) if conflict
                                                          else (y, p1, p2)))
         if verdict == Verdict.INVALID:
@@ -218,7 +221,10 @@ class ObserverNode(SuiteNode):
             self.observer.reset()
         elif self.diag.level != OK:
             self.diag.set(OK, 'running')
-        est = self.observer.update(y, p1, p2)
+        # in sequence, samples the stream lost (the rig's dropped frames, at most
+        # safety.stale_periods) are periods the observer's prediction spans
+        periods = k - previous if verdict == Verdict.VALID and previous is not None else 1
+        est = self.observer.update(y, p1, p2, periods)
         self.pub.publish(self._est.encode(enc.stamp_ns, enc.frame_id, (
             est.position, est.velocity, est.acceleration, est.disturbance, y, p1, p2)))
         self.estimates += 1

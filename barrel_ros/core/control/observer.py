@@ -268,7 +268,7 @@ class ExtendedStateObserver:
         self._x1, self._x2, self._xe, self._b = y0, velocity, -b, b
         return self._output(b)
 
-    def update(self, y: float, p1: float, p2: float) -> Estimate:
+    def update(self, y: float, p1: float, p2: float, periods: int = 1) -> Estimate:
         """Take one sample and return the estimate.
 
         The first call after construction or :meth:`reset` initialises (see :meth:`initialize`).
@@ -277,6 +277,9 @@ class ExtendedStateObserver:
             y: Measured (quantised) angle [rad].
             p1: Port A (cap side) pressure [Pa].
             p2: Port B (rod side) pressure [Pa].
+            periods: Sample periods since the previous sample (more than 1 after samples the
+                stream lost, a DAQ's dropped frames): the prediction spans them, so a gap is
+                not taken for one period of motion. 1 gives the plain update, bit for bit.
 
         Returns:
             The estimate after this sample.
@@ -287,15 +290,17 @@ class ExtendedStateObserver:
         if self._k < 0:
             return self.initialize(y, p1, p2)
         _check(y, p1, p2)
-        self._k += 1
+        periods = max(1, int(periods))
+        self._k += periods
         t = self.sample_time
         if self._k < self._ramp_steps:
             l1, l2, l3 = discrete_gains(self.params.omega0 * self._k / self._ramp_steps, t)
         else:
             l1, l2, l3 = self._full_gains
         acc = self._b + self._xe
-        x1b = self._x1 + t * self._x2 + 0.5 * t * t * acc
-        x2b = self._x2 + t * acc
+        tp = t * periods  # = t for the plain update
+        x1b = self._x1 + tp * self._x2 + 0.5 * tp * tp * acc
+        x2b = self._x2 + tp * acc
         sigma = y - x1b
         r = abs(sigma)
         if r > 0.0:

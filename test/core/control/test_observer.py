@@ -224,3 +224,31 @@ def test_pressure_lowpass_attenuates_aliased_hose_ringing() -> None:
     # a critically damped 2nd-order low-pass at 30 Hz passes |H(90 Hz)| ≈ 0.1 (matched-z)
     assert filtered < 0.2 * raw
     assert raw > 0.0
+
+
+def test_a_gap_in_the_stream_is_spanned_by_the_prediction_not_taken_for_one_period():
+    def run(spanned: bool) -> list[float]:
+        obs = ExtendedStateObserver(ObserverParams(), PLANT, sample_time=T)
+        errs, last = [], None
+        for k in range(3000):
+            if k >= 1000 and k % 1000 < 9:
+                continue  # 9 samples lost every second (the rig's dropped frames)
+            theta, vel, acc, dist = _truth(k * T)
+            periods = 1 if last is None or not spanned else k - last
+            last = k
+            est = obs.update(theta, _pressure_for(theta, acc - dist), P2, periods)
+            if k > 1000:
+                errs.append(abs(est.velocity - vel))
+        return errs
+
+    assert max(run(spanned=True)) < 2e-4  # rad/s: as without a gap (5e-5 here)
+    assert max(run(spanned=False)) > 10 * max(run(spanned=True))
+
+
+def test_one_period_is_the_plain_update_bit_for_bit():
+    a = ExtendedStateObserver(ObserverParams(), PLANT, sample_time=T)
+    b = ExtendedStateObserver(ObserverParams(), PLANT, sample_time=T)
+    for k in range(500):
+        theta, _, acc, dist = _truth(k * T)
+        p1 = _pressure_for(theta, acc - dist)
+        assert a.update(theta, p1, P2) == b.update(theta, p1, P2, 1)
