@@ -58,8 +58,8 @@ from suite_run import (
 TARGETS = {'latency_p99_ms': 1.5, 'missed_fraction': 0.005, 'suite_cpu_percent': 65.0,
            'lockstep_speedup': 5.0}
 #: Configurations: barrel_launch options. ``separate`` is the launch before issue 10 (one
-#: process per node, normal scheduling); ``grouped-fifo`` is the default where SCHED_FIFO is
-#: permitted.
+#: process per node, normal scheduling); ``grouped2-fifo`` is the real-time default where
+#: SCHED_FIFO is permitted, ``all`` the lockstep default.
 CONFIGS: dict[str, list[str]] = {
     'separate': ['--group', 'none', '--no-rt'],
     'grouped': ['--group', 'observer+controller', '--no-rt'],
@@ -68,9 +68,10 @@ CONFIGS: dict[str, list[str]] = {
     'grouped2-fifo': ['--group', 'observer+controller,trajectory+recorder', '--rt-priority',
                       '20'],
     'all-fifo': ['--group', 'all', '--rt-priority', '20'],  # lockstep only
+    'all': ['--group', 'all', '--no-rt'],  # lockstep only: the lockstep default
 }
 #: Configurations that exist only in lockstep (the plant shares a process only there).
-LOCKSTEP_ONLY = frozenset({'all-fifo'})
+LOCKSTEP_ONLY = frozenset({'all-fifo', 'all'})
 _STAMP = re.compile(r'\[(\d+\.\d+)\] \[plant\]: (.*)')
 
 

@@ -32,8 +32,8 @@ PER_SAMPLE = [t for t in contract.RECORDED if t.per_sample]
 
 @pytest.mark.parametrize(('trajectory', 'controller', 'seed', 'bound_deg', 'group'), [
     ('ptp', 'smc', 3, 0.2, 'none'),           # one process per node
-    ('sine', 'smc', 4, 0.2, 'default'),       # observer and controller share a process
-    ('multisine', 'pivf', 5, 1.0, 'all'),     # every node in one process, on one executor
+    ('sine', 'smc', 4, 0.2, 'observer+controller'),  # two nodes share a process
+    ('multisine', 'pivf', 5, 1.0, 'default'),  # lockstep: every node in one process
 ])
 def test_lockstep_run_is_complete_aligned_tracks_and_equals_offline_loop(
         procs: Processes, tmp_path: Path, trajectory: str, controller: str, seed: int,

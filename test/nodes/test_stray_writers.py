@@ -95,12 +95,12 @@ def test_a_signal_to_the_trajectory_is_not_reported_as_a_complete_run(
     failed, not as complete (in HIL the trajectory is the master).
     """
     bag = tmp_path / 'bag'
+    # the trajectory in a process of its own (by default it shares the recorder's)
     proc = launch(procs, '--domain', ros_env['ROS_DOMAIN_ID'], '--trajectory', 'ptp',
-                  '--duration', '8', '--bag', str(bag), '--no-summary')
+                  '--duration', '8', '--bag', str(bag), '--no-summary', '--group', 'none')
     plant_log = Path(f'{bag}.logs') / 'plant.log'
     wait_for(lambda: proc.poll() is not None or (
         plant_log.is_file() and 'sample 0' in plant_log.read_text()), 90, 'sample 0')
-    wait_for(lambda: True, 1, '')
     import time  # noqa: PLC0415
     time.sleep(1.0)
     pids = [p for p in processes_mentioning(str(bag))
