@@ -8,6 +8,10 @@ from barrel_ros.core import contract
 
 #: How often every node looks for a second node of the suite's names on its domain [s].
 GRAPH_CHECK_PERIOD = 0.5
+#: How long a node that found a conflict stays on the graph, silent, before it goes [s]: the
+#: other run's nodes discover it about when it discovered them, and check every
+#: :data:`GRAPH_CHECK_PERIOD`.
+GRAPH_LINGER = 2.0
 #: Topics of the control path written by one suite node only: a second writer on any of them
 #: (a second observer, trajectory or controller, a stray publisher) stops the run. The sensor
 #: topics are not among them: the rig's driver is not ours, and its faults are the guards' job.

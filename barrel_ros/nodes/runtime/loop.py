@@ -394,6 +394,8 @@ def _shut_down(node: SuiteNode, executor: Any, stop: StopSignals, stopped: str) 
     elif node.exit_reason:
         node.get_logger().error(node.exit_reason)
         print(f'error: {node.get_name()}: {node.exit_reason}', file=sys.stderr)
+    if node.linger > 0.0:
+        time.sleep(node.linger)  # on the graph, silent: the other run sees it too
     node.get_logger().info(f'stopped (exit status {code}) in '
                            f'{time.monotonic() - t_stop:.2f} s')
     node.destroy_node()

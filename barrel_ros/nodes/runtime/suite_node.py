@@ -13,7 +13,7 @@ from rclpy.subscription import Subscription
 from barrel_ros.core import contract
 from barrel_ros.nodes.runtime.diagnostics import ERROR, Diagnostics
 from barrel_ros.nodes.runtime.exits import EXIT_FAILURE
-from barrel_ros.nodes.runtime.graph import graph_conflict
+from barrel_ros.nodes.runtime.graph import GRAPH_LINGER, graph_conflict
 from barrel_ros.nodes.runtime.links import PeerWatch, StartupLinks
 from barrel_ros.nodes.runtime.params import declare_string_list
 from barrel_ros.nodes.runtime.polled import no_callback
@@ -60,6 +60,8 @@ class SuiteNode(Node):
         self.peer_watch: PeerWatch | None = None
         #: Longest wait for the acknowledgement of the last messages at shutdown [s].
         self.flush_timeout = 3.0
+        #: How long the node stays on the graph, publishing nothing, before it is destroyed [s].
+        self.linger = 0.0
         self._diag: Diagnostics | None = None
         self._running = False
 
@@ -147,6 +149,10 @@ class SuiteNode(Node):
         if reason:
             self.fail_safe(reason)
             self._diag.set(ERROR, reason)
+            # stay on the graph (silent: the loop has ended) long enough for the other run's
+            # nodes to see this one too: a node that saw the conflict first and left at once
+            # let the other run go on, mixed with what this one had published
+            self.linger = GRAPH_LINGER
             self.finish(EXIT_FAILURE, reason)
 
     # ------------------------------------------------------------------ the loop
