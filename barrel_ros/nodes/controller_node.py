@@ -63,9 +63,7 @@ import time
 import warnings
 from collections.abc import Callable
 
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
-from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
@@ -99,7 +97,12 @@ from barrel_ros.nodes.runtime.diagnostics import ERROR, OK, WARN, Diagnostics
 from barrel_ros.nodes.runtime.exits import StartupError
 from barrel_ros.nodes.runtime.join import SampleSlots
 from barrel_ros.nodes.runtime.loop import run
-from barrel_ros.nodes.runtime.params import declare_common, declare_live, declare_section
+from barrel_ros.nodes.runtime.params import (
+    declare_common,
+    declare_live,
+    declare_section,
+    stage_live_change,
+)
 from barrel_ros.nodes.runtime.qos import publisher_qos, reader_qos
 from barrel_ros.nodes.runtime.run_end import RunEnd
 from barrel_ros.nodes.runtime.suite_node import SuiteNode
@@ -208,7 +211,8 @@ class ControllerNode(SuiteNode):
         self.diag.refresh = self._refresh
         self.diag.set(OK, f'{c.controller}/{preset.name}: waiting for samples',
                       publish_now=True)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_on_set_parameters_callback(
+            lambda params: stage_live_change(self, self.tuning, params, self._slots.done))
 
     def _refresh(self) -> None:
         self.diag.values = {
@@ -460,22 +464,6 @@ class ControllerNode(SuiteNode):
             self.diag.set(OK, 'running')
 
     # ------------------------------------------------------------------ live tuning
-    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        """The set-parameters callback (``ros2 param set``): check the change, stage it.
-
-        rclpy has refused read-only and out-of-range values already; the core checks the rest
-        (:mod:`barrel_ros.core.control.tuning`). The change applies from the next sample this
-        node computes (:meth:`_apply_tuning`), never within one.
-        """
-        changes = {p.name: p.value for p in params}
-        reason = self.tuning.stage(changes)
-        if reason:
-            self.get_logger().warning(f'parameter change {changes}: {reason}')
-            return SetParametersResult(successful=False, reason=reason)
-        note = f'applies from the sample after {self._slots.done}'
-        self.get_logger().info(f'parameter change {changes} accepted: {note}')
-        return SetParametersResult(successful=True, reason=note)
-
     def _apply_tuning(self, est: wire.JointPositions) -> None:
         """Apply the staged change from sample ``est`` on (before its command) and record it."""
         change = self.tuning.take(int(est.frame_id))

@@ -39,8 +39,6 @@ import time
 import warnings
 from collections.abc import Callable
 
-from rcl_interfaces.msg import SetParametersResult
-from rclpy.parameter import Parameter
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import FluidPressure, JointState
 
@@ -59,7 +57,12 @@ from barrel_ros.nodes import wire
 from barrel_ros.nodes.runtime.diagnostics import ERROR, OK, WARN, Diagnostics
 from barrel_ros.nodes.runtime.join import SampleSlots
 from barrel_ros.nodes.runtime.loop import run
-from barrel_ros.nodes.runtime.params import declare_common, declare_live, declare_section
+from barrel_ros.nodes.runtime.params import (
+    declare_common,
+    declare_live,
+    declare_section,
+    stage_live_change,
+)
 from barrel_ros.nodes.runtime.polled import take_all
 from barrel_ros.nodes.runtime.qos import publisher_qos, reader_qos
 from barrel_ros.nodes.runtime.run_end import RunEnd
@@ -136,7 +139,8 @@ class ObserverNode(SuiteNode):
                                      (contract.OBSERVER_TUNING, self.pub_tuning)], subs)
         self.diag.refresh = self._refresh
         self.diag.set(OK, f'preset {preset.name}: waiting for samples', publish_now=True)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_on_set_parameters_callback(
+            lambda params: stage_live_change(self, self.tuning, params, self._slots.done))
 
     def _refresh(self) -> None:
         now = self._now(None)
@@ -260,17 +264,6 @@ class ObserverNode(SuiteNode):
             self.diag.set(OK, 'running')
 
     # ------------------------------------------------------------------ live tuning
-    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        """The set-parameters callback (``ros2 param set``): check the change, stage it."""
-        changes = {p.name: p.value for p in params}
-        reason = self.tuning.stage(changes)
-        if reason:
-            self.get_logger().warning(f'parameter change {changes}: {reason}')
-            return SetParametersResult(successful=False, reason=reason)
-        note = f'applies from the sample after {self._slots.done}'
-        self.get_logger().info(f'parameter change {changes} accepted: {note}')
-        return SetParametersResult(successful=True, reason=note)
-
     def _apply_tuning(self, enc: wire.JointPositions) -> None:
         """Apply the staged change from sample ``enc`` on (before its estimate), record it."""
         change = self.tuning.take(int(enc.frame_id))

@@ -19,7 +19,12 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -382,3 +387,21 @@ def declare_run_id(node: Node) -> str:
     return declare_string(node, 'run_id', '',
                           "This run's identity (barrel_launch sets it): a run configuration "
                           "with another run_id on the domain stops the node ('' = no check)")
+
+
+def stage_live_change(node: Node, tuning: Any, params: Sequence[Parameter],
+                      done: int) -> SetParametersResult:
+    """A set-parameters callback's answer (``ros2 param set``): check the change, stage it.
+
+    rclpy has refused read-only and out-of-range values already; ``tuning`` (a core
+    :class:`~barrel_ros.core.control.tuning.LiveTuning`) checks the rest and stages the change,
+    which the node applies from the sample after ``done``, never within one.
+    """
+    changes = {p.name: p.value for p in params}
+    reason = str(tuning.stage(changes))
+    if reason:
+        node.get_logger().warning(f'parameter change {changes}: {reason}')
+        return SetParametersResult(successful=False, reason=reason)
+    note = f'applies from the sample after {done}'
+    node.get_logger().info(f'parameter change {changes} accepted: {note}')
+    return SetParametersResult(successful=True, reason=note)
