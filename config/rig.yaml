@@ -31,7 +31,7 @@ rig:
     # Gravitational acceleration [9.7, 9.9] m/s^2
     gravity: {value: 9.80665, unit: "m/s^2", source: standard}
   balancing:
-    # Gas precharge (absolute) of each accumulator; minimax fit of the residual, each dominates one band (0–42°, 42–58°, 58–75°) [100000, 3e+07] Pa
+    # Gas precharge (absolute) of each accumulator; minimax fit of the residual, they empty at 44.5° and 62.4° (all three share the flow below 44.5°) [100000, 3e+07] Pa
     precharge: {value: [4250000.0, 3150000.0, 1580000.0], unit: "Pa", source: designed}
     # Gas volume of each accumulator at precharge [1e-06, 0.1] m^3
     gas_volume: {value: [0.000341, 0.000474, 0.00038], unit: "m^3", source: designed}
@@ -63,7 +63,7 @@ rig:
     diameter: {value: 0.01, unit: "m", source: paper}
     # Equivalent wall modulus of the braided hose (βh ≈ 0.66 GPa) [1e+08, 2e+11] Pa
     wall_modulus: {value: 1200000000.0, unit: "Pa", source: estimate}
-    # Lumped segments per line (wave delay and 78/155 Hz modes) [1, 16] 1
+    # Lumped segments per line (3.2 ms wave delay; 88/130 Hz cap/rod line modes at 36°) [1, 16] 1
     segments: {value: 4, unit: "1", source: estimate}
   cylinder:
     # Cap-side effective area A1 [1e-05, 0.1] m^2

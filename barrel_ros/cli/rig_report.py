@@ -16,11 +16,25 @@ from pathlib import Path
 from barrel_ros.cli.arguments import ArgumentParser, RunArguments, fail, field_number, number
 from barrel_ros.core.config import param_info
 from barrel_ros.core.errors import BarrelError, ParameterError
-from barrel_ros.core.rig.balancing import BalanceCurve, balance_curve
+from barrel_ros.core.rig.balancing import (
+    AccumulatorBand,
+    BalanceCurve,
+    accumulator_bands,
+    balance_curve,
+)
 from barrel_ros.core.rig.characterize import StepResponse, step_response, valve_flow
-from barrel_ros.core.rig.linear import hydraulic_natural_frequency
+from barrel_ros.core.rig.linear import (
+    FrequencyRange,
+    LineModes,
+    hydraulic_natural_frequency,
+    line_modes,
+    natural_frequency_range,
+)
 from barrel_ros.core.rig.params import RigParameters, Valve, load_rig_parameters
 from barrel_ros.core.rig.plant import RigEmulator
+
+#: Hold angles at which the hose line modes are reported [deg].
+MODE_ANGLES_DEG = (20.0, 36.0, 50.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -31,6 +45,9 @@ class RigReport:
     curve: BalanceCurve
     step: StepResponse
     holds: list[dict[str, float]]
+    bands: tuple[AccumulatorBand, ...]
+    frequency_range: FrequencyRange
+    modes: tuple[LineModes, ...]
 
 
 def build_report(params: RigParameters, *, step: float, seed: int) -> RigReport:
@@ -49,12 +66,25 @@ def build_report(params: RigParameters, *, step: float, seed: int) -> RigReport:
         })
     curve = balance_curve(params)
     resp = step_response(params, math.radians(36.0), step, seed=seed)
+    bands = accumulator_bands(params)
+    band_rows = [{'from_deg': math.degrees(b.start), 'to_deg': math.degrees(b.end),
+                  'flow_share_percent': [100.0 * s for s in b.shares]} for b in bands]
+    omega = natural_frequency_range(params)
+    two_pi = 2.0 * math.pi
+    modes = tuple(line_modes(params, math.radians(deg)) for deg in MODE_ANGLES_DEG)
     summary: dict[str, object] = {
         'valve_flow_at_rating_L_per_min': q_a * 6e4,
         'hold_points': holds,
+        'natural_frequency_range': {
+            'low_Hz': omega.low / two_pi, 'low_angle_deg': math.degrees(omega.low_angle),
+            'high_Hz': omega.high / two_pi, 'high_angle_deg': math.degrees(omega.high_angle)},
+        'hose_line_modes': [{'angle_deg': math.degrees(m.angle),
+                             'cap_line_Hz': m.cap_line / two_pi,
+                             'rod_line_Hz': m.rod_line / two_pi} for m in modes],
         'balancing': {'max_abs_residual_Nm': curve.max_abs_residual,
                       'rms_residual_Nm': curve.rms_residual,
-                      'gravity_torque_at_0deg_Nm': float(curve.gravity[0])},
+                      'gravity_torque_at_0deg_Nm': float(curve.gravity[0]),
+                      'accumulator_bands': band_rows},
         'step_response_36deg': {
             'step_V': step,
             'ringing_frequency_Hz': resp.ringing_frequency / (2.0 * math.pi),
@@ -62,7 +92,7 @@ def build_report(params: RigParameters, *, step: float, seed: int) -> RigReport:
             'final_velocity_deg_s': math.degrees(float(resp.velocity[-1])),
         },
     }
-    return RigReport(summary, curve, resp, holds)
+    return RigReport(summary, curve, resp, holds, bands, omega, modes)
 
 
 def _check_step(step: float, params: RigParameters) -> None:
@@ -127,8 +157,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f'             {h["angle_deg"]:5.1f}°  {h["command_V"]:+7.3f} V  '
               f'{h["port_a_MPa"]:8.3f}  {h["port_b_MPa"]:8.3f}  {h["supply_MPa"]:8.3f}  '
               f'{h["natural_frequency_Hz"]:7.2f}')
+    omega = report.frequency_range
+    two_pi = 2.0 * math.pi
+    print(f'f_h over the range free of the end stops: {omega.low / two_pi:.2f} Hz at '
+          f'{math.degrees(omega.low_angle):.1f}° … {omega.high / two_pi:.2f} Hz at '
+          f'{math.degrees(omega.high_angle):.1f}°')
+    print('hose line modes: ' + ', '.join(
+        f'{m.cap_line / two_pi:.0f} Hz (cap) / {m.rod_line / two_pi:.0f} Hz (rod) at '
+        f'{math.degrees(m.angle):.0f}°' for m in report.modes))
     print(f'balancing residual: max {report.curve.max_abs_residual:.0f} N·m, '
           f'RMS {report.curve.rms_residual:.0f} N·m')
+    for band in report.bands:
+        shares = '/'.join(f'{100.0 * s:.0f}' for s in band.shares)
+        print(f'  accumulators {math.degrees(band.start):4.1f}–{math.degrees(band.end):4.1f}°: '
+              f'flow shares {shares} %')
     print(f'step response: ringing {resp.ringing_frequency / (2 * math.pi):.2f} Hz vs '
           f'linearised {resp.predicted_frequency / (2 * math.pi):.2f} Hz')
     print(f'wrote {args.out}/rig_report.json, balance_torque.png, step_response.png')

@@ -2,9 +2,10 @@
 
 The balancing cylinder's cap side is connected to three accumulators in parallel; its rod side
 is vented. As the barrel rises the cylinder extends, draws oil out of the accumulators, and the
-gas pressure falls. With precharges staggered so that each accumulator empties at the end of
-its band (0–40°, 40–60°, 60–75°), the torque r(θ)·A1·p(θ) follows the gravity torque
-m·g·e·cos θ closely over the whole range (the paper's Figure 2). The process is quasi-static
+gas pressure falls. With precharges staggered so that the accumulators empty one after the
+other (at the defaults all three share the flow below 44.5°, two up to 62.4°, one above:
+:func:`accumulator_bands`), the torque r(θ)·A1·p(θ) follows the gravity torque m·g·e·cos θ
+closely over the whole range (the paper's Figure 2). The process is quasi-static
 (the circuit is isolated from the servo valve), so the pressure is tabulated once against
 stroke, and the emulator interpolates it.
 
@@ -155,3 +156,55 @@ def balance_curve(params: RigParameters, *, points: int = 301) -> BalanceCurve:
         pressure[i] = p
         balance[i] = geo.moment_arm(theta) * area * p
     return BalanceCurve(angle, gravity, balance, gravity - balance, pressure)
+
+
+@dataclasses.dataclass(frozen=True)
+class AccumulatorBand:
+    """An angle band over which the same accumulators hold oil and share the flow.
+
+    Attributes:
+        start: Lower angle of the band [rad].
+        end: Upper angle of the band [rad] (where the next accumulator empties, or θmax).
+        shares: Fraction of the balancing cylinder's flow each accumulator gives or takes in
+            the band (0 for an empty one; they sum to 1).
+    """
+
+    start: float
+    end: float
+    shares: tuple[float, ...]
+
+
+def accumulator_bands(params: RigParameters) -> tuple[AccumulatorBand, ...]:
+    """Split 0…θmax where an accumulator empties, with each one's share of the flow.
+
+    Accumulator i holds oil while the bank's absolute pressure p exceeds its precharge p0ᵢ;
+    its capacitance is then dVᵢ/dp = (V0ᵢ/n)·p0ᵢ^{1/n}·p^{−1/n−1}. At a common pressure the
+    factor p^{−1/n−1} cancels, so within a band the shares are constant:
+    V0ᵢ·p0ᵢ^{1/n} / Σ over the accumulators still holding oil. An accumulator empties at the
+    stroke where the bank's oil volume equals what the others hold at p = p0ᵢ.
+    """
+    bank = AccumulatorBank(params)
+    geo = LinkageGeometry(params.linkage)
+    area = params.cylinder.cap_area
+    v0 = params.balancing.oil_volume_at_zero
+    top = params.linkage.angle_max
+    inv_n = 1.0 / bank.polytropic
+    weight = [v * p0**inv_n for p0, v in zip(bank.precharge, bank.gas_volume, strict=True)]
+    empties: list[tuple[float, int]] = []
+    for i, p0 in enumerate(bank.precharge):
+        stroke = (v0 - bank.oil_volume(p0)) / area
+        angle = geo.angle_at(stroke) if 0.0 < stroke < params.cylinder.stroke else (
+            0.0 if stroke <= 0.0 else top)
+        empties.append((angle, i))
+    empties.sort()
+    bands: list[AccumulatorBand] = []
+    start = 0.0
+    active = set(range(len(weight)))
+    for angle, i in [*empties, (top, -1)]:
+        if angle > start and active:
+            total = sum(weight[j] for j in active)
+            bands.append(AccumulatorBand(start, angle, tuple(
+                weight[j] / total if j in active else 0.0 for j in range(len(weight)))))
+            start = angle
+        active.discard(i)
+    return tuple(bands)

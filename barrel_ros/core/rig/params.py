@@ -75,8 +75,8 @@ class Balancing:
 
     precharge: tuple[float, ...] = vector_spec(
         (4.25e6, 3.15e6, 1.58e6), 'Pa', (1e5, 3e7), 'designed',
-        'Gas precharge (absolute) of each accumulator; minimax fit of the residual, each '
-        'dominates one band (0–42°, 42–58°, 58–75°)')
+        'Gas precharge (absolute) of each accumulator; minimax fit of the residual, they '
+        'empty at 44.5° and 62.4° (all three share the flow below 44.5°)')
     gas_volume: tuple[float, ...] = vector_spec(
         (0.341e-3, 0.474e-3, 0.380e-3), 'm^3', (1e-6, 0.1), 'designed',
         'Gas volume of each accumulator at precharge')
@@ -126,7 +126,8 @@ class Hose:
     wall_modulus: float = spec(1.2e9, 'Pa', (1e8, 2e11), 'estimate',
                                'Equivalent wall modulus of the braided hose (βh ≈ 0.66 GPa)')
     segments: int = spec(4, '1', (1, 16), 'estimate',
-                         'Lumped segments per line (wave delay and 78/155 Hz modes)',
+                         'Lumped segments per line (3.2 ms wave delay; 88/130 Hz cap/rod line '
+                         'modes at 36°)',
                          integer=True)
 
 

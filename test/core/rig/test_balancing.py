@@ -5,7 +5,8 @@ import math
 
 import pytest
 
-from barrel_ros.core.rig.balancing import AccumulatorBank, balance_curve
+from barrel_ros.core.rig.balancing import AccumulatorBank, accumulator_bands, balance_curve
+from barrel_ros.core.rig.geometry import LinkageGeometry
 from barrel_ros.core.rig.params import RigParameters
 
 #: Design bound of the default accumulator set: 2 % of the gravity torque at 0°.
@@ -22,17 +23,6 @@ def test_residual_stays_within_the_design_bound_over_0_to_75_deg() -> None:
     assert curve.balance.min() > 0.2 * gravity0
 
 
-def test_each_accumulator_empties_at_the_end_of_its_band() -> None:
-    params = RigParameters()
-    curve = balance_curve(params, points=751)
-    abs_p = curve.pressure + params.oil.atmospheric
-    p0 = params.balancing.precharge
-    first_empty = [math.degrees(curve.angle[(abs_p < p).argmax()]) for p in p0[:2]]
-    assert 35.0 < first_empty[0] < 45.0   # band 0–40°
-    assert 55.0 < first_empty[1] < 65.0   # band 40–60°
-    assert abs_p.min() > p0[2]            # the third carries 60–75°
-
-
 def test_bank_pressure_inverts_oil_volume() -> None:
     bank = AccumulatorBank(RigParameters())
     for p_gauge in (2e6, 4e6, 7e6):
@@ -46,3 +36,35 @@ def test_disabled_balancing_leaves_full_gravity_torque() -> None:
                                                                        enabled=0))
     curve = balance_curve(params)
     assert curve.residual == pytest.approx(curve.gravity)
+
+
+def test_the_accumulators_share_the_flow_until_each_empties_at_its_precharge() -> None:
+    params = RigParameters()
+    bank = AccumulatorBank(params)
+    bands = accumulator_bands(params)
+    geo = LinkageGeometry(params.linkage)
+    area = params.cylinder.cap_area
+    v0 = params.balancing.oil_volume_at_zero
+    assert bands[0].start == 0.0
+    assert math.degrees(bands[-1].end) == pytest.approx(75.0)
+    for band in bands:
+        assert sum(band.shares) == pytest.approx(1.0)
+        # the shares are what each accumulator gives when the barrel rises inside the band
+        mid = 0.5 * (band.start + band.end)
+        p_lo = bank.pressure(v0 - area * geo.stroke_at(mid - 1e-4)) + params.oil.atmospheric
+        p_hi = bank.pressure(v0 - area * geo.stroke_at(mid + 1e-4)) + params.oil.atmospheric
+        given = [_held(p0, vg, p_lo, params) - _held(p0, vg, p_hi, params)
+                 for p0, vg in zip(bank.precharge, bank.gas_volume, strict=True)]
+        assert [g / sum(given) for g in given] == pytest.approx(list(band.shares), abs=1e-3)
+    # each band ends where the bank pressure falls to the precharge of the one that empties
+    for band, p0 in zip(bands[:-1], sorted(bank.precharge, reverse=True), strict=False):
+        p_end = bank.pressure(v0 - area * geo.stroke_at(band.end)) + params.oil.atmospheric
+        assert p_end == pytest.approx(p0, rel=1e-4)
+    assert [round(math.degrees(b.end), 1) for b in bands] == [44.5, 62.4, 75.0]
+
+
+def _held(precharge: float, gas_volume: float, pressure: float, params: RigParameters) -> float:
+    """Oil [m³] one accumulator holds at absolute ``pressure`` (the gas law, independently)."""
+    if pressure <= precharge:
+        return 0.0
+    return gas_volume * (1.0 - (precharge / pressure) ** (1.0 / params.balancing.polytropic))
