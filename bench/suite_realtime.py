@@ -69,7 +69,19 @@ CONFIGS: dict[str, list[str]] = {
                       '20'],
     'all-fifo': ['--group', 'all', '--rt-priority', '20'],  # lockstep only
     'all': ['--group', 'all', '--no-rt'],  # lockstep only: the lockstep default
+    # the real-time default with Fast DDS's own writer defaults instead of config/fastdds.xml
+    # (reliable writers heartbeat every 3 s, not 50 ms)
+    'grouped2-fifo-hb3s': ['--group', 'observer+controller,trajectory+recorder',
+                           '--rt-priority', '20'],
 }
+#: Configurations that run with Fast DDS's library defaults (an empty default profile).
+FASTDDS_DEFAULTS = frozenset({'grouped2-fifo-hb3s'})
+#: A Fast DDS profile that changes nothing.
+EMPTY_PROFILE = '''<?xml version="1.0" encoding="UTF-8" ?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <data_writer profile_name="fastdds_defaults" is_default_profile="true"/>
+</profiles>
+'''
 #: Configurations that exist only in lockstep (the plant shares a process only there).
 LOCKSTEP_ONLY = frozenset({'all-fifo', 'all'})
 _STAMP = re.compile(r'\[(\d+\.\d+)\] \[plant\]: (.*)')
@@ -86,14 +98,16 @@ def _plant_events(log: Path) -> dict[str, float]:
     return events
 
 
-def realtime(duration: float, work: Path, launch_args: list[str]) -> dict[str, Any]:
+def realtime(duration: float, work: Path, launch_args: list[str],
+             env_extra: dict[str, str] | None = None) -> dict[str, Any]:
     """Run the suite in real time and measure it (the hop listener on its domain)."""
     work.mkdir(parents=True, exist_ok=True)
     bag = work / 'realtime'
     params, lat_file = probe_params(work)
     logs = Path(f'{bag}.logs')
     domain = free_domain(150, 230)
-    proc = launch_realtime(bag, duration, launch_args, params, domain=domain)
+    proc = launch_realtime(bag, duration, launch_args, params, domain=domain,
+                           env_extra=env_extra)
     hops_file = work / 'hops.json'
     # the listener's DDS threads stamp the arrivals: under SCHED_FIFO where permitted, so
     # its own scheduling does not show as the suite's latency
@@ -112,6 +126,8 @@ def realtime(duration: float, work: Path, launch_args: list[str]) -> dict[str, A
     c1 = {n: cpu_ticks(p) for n, p in pids.items()}
     elapsed = time.monotonic() - t0
     rc = proc.wait(timeout=duration + 120)
+    exited = time.time()
+    end = _plant_events(logs / 'plant.log').get('end', float('nan'))
     try:
         listener.wait(timeout=60)
     except subprocess.TimeoutExpired:
@@ -139,6 +155,8 @@ def realtime(duration: float, work: Path, launch_args: list[str]) -> dict[str, A
         'cpu_percent_of_one_core': {**{n: round(v, 1) for n, v in cpu.items()},
                                     'suite': round(sum(cpu.values()), 1)},
         'hops_ms': hops,
+        # the plant's last sample to the launch's exit (bag finalised, every node stopped)
+        'end_to_exit_s': round(exited - end, 2),
     }
 
 
@@ -190,13 +208,17 @@ def main(argv: list[str] | None = None) -> int:
                                               'lockstep': None} for c in args.configs}
     with tempfile.TemporaryDirectory(prefix='barrel_bench_') as tmp:
         work = Path(tmp)
+        empty = work / 'fastdds_defaults.xml'
+        empty.write_text(EMPTY_PROFILE, encoding='utf-8')
+        env_extra = {c: {'FASTRTPS_DEFAULT_PROFILES_FILE': str(empty)} for c in FASTDDS_DEFAULTS}
         for r in range(args.repeats):
             for name in args.configs:
                 if name in LOCKSTEP_ONLY:
                     continue
                 print(f'real time, {name}, round {r + 1}', file=sys.stderr)
                 results[name]['realtime'].append(
-                    realtime(args.duration, work / f'{name}-{r}', CONFIGS[name]))
+                    realtime(args.duration, work / f'{name}-{r}', CONFIGS[name],
+                             env_extra.get(name)))
         if not args.no_lockstep:
             for name in args.configs:
                 print(f'lockstep, {name}', file=sys.stderr)

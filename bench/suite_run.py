@@ -154,8 +154,8 @@ def probe_params(work: Path) -> tuple[Path, Path]:
 
 
 def launch_realtime(bag: Path, duration: float, launch_args: list[str],
-                    params: Path | None = None,
-                    domain: int | None = None) -> subprocess.Popen[bytes]:
+                    params: Path | None = None, domain: int | None = None,
+                    env_extra: dict[str, str] | None = None) -> subprocess.Popen[bytes]:
     """Start ``barrel_launch`` in real time (sine trajectory) in its own session.
 
     Args:
@@ -164,11 +164,12 @@ def launch_realtime(bag: Path, duration: float, launch_args: list[str],
         launch_args: Further ``barrel_launch`` options.
         params: Extra parameter file (``--params-file``).
         domain: ``--domain`` (None: barrel_launch picks a free one in 10–100).
+        env_extra: Environment variables to set for the launch.
     """
     extra = ['--params-file', str(params)] if params is not None else []
     if domain is not None:
         extra += ['--domain', str(domain)]
-    env = dict(os.environ) if domain is None else suite_env(domain)
+    env = {**(dict(os.environ) if domain is None else suite_env(domain)), **(env_extra or {})}
     return subprocess.Popen(
         ['bash', str(LAUNCH), '--mode', 'realtime', '--trajectory', 'sine', '--duration',
          str(duration), '--bag', str(bag), *extra, '--no-summary', *launch_args],

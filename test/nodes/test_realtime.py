@@ -60,3 +60,9 @@ def test_realtime_run_closes_the_loop_and_records_every_topic(
     log = json.loads(probe.read_text())
     assert log['samples'] == len(enc)
     assert len(log['latencies']) >= len(state) // 2
+    # the run's end: the controller's 0 V and every node's last messages were acknowledged
+    # (with Fast DDS's default 3 s heartbeat each such wait lasted 2-3 s, and the 0 V's 0.5 s
+    # wait timed out at every run's end: config/fastdds.xml)
+    logs = ''.join(f.read_text() for f in Path(f'{bag}.logs').glob('*.log') if not f.is_symlink())
+    assert 'not acknowledged' not in logs
+    assert 'not every subscriber acknowledged' not in logs

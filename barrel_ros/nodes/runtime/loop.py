@@ -42,6 +42,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import ok, try_shutdown
 
 from barrel_ros.core.errors import BarrelError
+from barrel_ros.nodes.runtime.dds import use_suite_profile
 from barrel_ros.nodes.runtime.exits import (
     EXIT_CONFIG,
     EXIT_FAILURE,
@@ -206,6 +207,7 @@ def run_nodes(factories: Sequence[Callable[[], SuiteNode]], *, usage: str,
     if wants_help(args, usage):
         return EXIT_OK
     stop = StopSignals()
+    use_suite_profile()  # before the first participant: Fast DDS reads it then
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[SuiteNode] = []
     loop: SpinLoop | None = None
