@@ -106,6 +106,7 @@ def realtime(duration: float, work: Path, launch_args: list[str],
     params, lat_file = probe_params(work)
     logs = Path(f'{bag}.logs')
     domain = free_domain(150, 230)
+    launched = time.time()
     proc = launch_realtime(bag, duration, launch_args, params, domain=domain,
                            env_extra=env_extra)
     hops_file = work / 'hops.json'
@@ -127,7 +128,8 @@ def realtime(duration: float, work: Path, launch_args: list[str],
     elapsed = time.monotonic() - t0
     rc = proc.wait(timeout=duration + 120)
     exited = time.time()
-    end = _plant_events(logs / 'plant.log').get('end', float('nan'))
+    events = _plant_events(logs / 'plant.log')
+    end = events.get('end', float('nan'))
     try:
         listener.wait(timeout=60)
     except subprocess.TimeoutExpired:
@@ -157,6 +159,8 @@ def realtime(duration: float, work: Path, launch_args: list[str],
         'hops_ms': hops,
         # the plant's last sample to the launch's exit (bag finalised, every node stopped)
         'end_to_exit_s': round(exited - end, 2),
+        # the launch started (domain given) to the plant's sample 0 (every node ready)
+        'launch_to_sample0_s': round(events.get('start', float('nan')) - launched, 2),
     }
 
 
