@@ -7,7 +7,13 @@ writes the comparison table (committed as ``docs/paper_comparison.md``).
 Targets: the ``paper`` PIVF lands within ±30 % of the paper's PIVF figures, and the ``tuned``
 SMC beats the paper's SMC on every row.
 
-Usage: python bench/paper_comparison.py [--seed N] [--markdown docs/paper_comparison.md]
+Every seed given (default 0–4) is run, and for each the holds are reported (over the last half
+of each hold, on the true angle: max and mean |e|, the command's std, the port-B ripple std)
+with the moving rows, for the runs and for ``before``: the tuned SMC without its hold mode
+(``config/control_tuned.yaml`` with ``smc.hold_scale`` = 1, bit for bit the law before the hold
+mode; the PIVF before the tuned one is the ``paper`` PIVF).
+
+Usage: python bench/paper_comparison.py [--seeds N ...] [--markdown docs/paper_comparison.md]
 """
 
 from __future__ import annotations
@@ -16,10 +22,13 @@ import argparse
 import dataclasses
 import json
 import math
+import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from barrel_ros.core.analysis.report import RunSummary, summarize_run
+from barrel_ros.core.control.presets import preset_path
 from barrel_ros.core.loop import RunConfig, run_closed_loop
 
 #: The paper's figures [deg]: (PIVF, SMC).
@@ -40,6 +49,31 @@ ROW_TITLES = {
     'sine_error_max': 'sine, most positive e',
 }
 RUNS = (('pivf', 'paper'), ('smc', 'tuned'), ('smc', 'paper'), ('pivf', 'tuned'))
+#: The tuned SMC without its hold mode (the law before it), run as ``smc/before``.
+BEFORE = 'before'
+#: Hold figures per run: (key, title).
+HOLD_KEYS = (
+    ('steady_max_after_ascent', 'max \\|e\\| after ascent [°]'),
+    ('steady_max_after_descent', 'max \\|e\\| after descent [°]'),
+    ('steady_after_ascent', 'mean \\|e\\| after ascent [°]'),
+    ('steady_after_descent', 'mean \\|e\\| after descent [°]'),
+    ('hold_u_std_after_ascent', 'u std after ascent [V]'),
+    ('hold_u_std_after_descent', 'u std after descent [V]'),
+    ('hold_pressure_b_std_after_ascent', 'port-B std after ascent [MPa]'),
+    ('hold_pressure_b_std_after_descent', 'port-B std after descent [MPa]'),
+)
+
+
+def before_preset(directory: Path) -> Path:
+    """Write the tuned preset with ``smc.hold_scale`` = 1 (no hold mode) into ``directory``."""
+    text = preset_path('tuned').read_text()
+    lines = [line if not line.lstrip().startswith('hold_scale:') else
+             "  hold_scale: {value: 1.0, unit: '1', source: bench (the law before the hold mode)}"
+             for line in text.splitlines()]
+    lines = [line.replace('name: tuned', f'name: {BEFORE}') for line in lines]
+    path = directory / f'control_{BEFORE}.yaml'
+    path.write_text('\n'.join(lines) + '\n')
+    return path
 
 
 def run(trajectory: str, controller: str, preset: str, seed: int) -> tuple[RunSummary, float]:
@@ -47,7 +81,7 @@ def run(trajectory: str, controller: str, preset: str, seed: int) -> tuple[RunSu
     start = time.perf_counter()
     result = run_closed_loop(RunConfig(trajectory, controller, preset, seed=seed))
     summary = summarize_run(result.time, result.true_angle, result.reference, result.command,
-                            trajectory=trajectory)
+                            trajectory=trajectory, pressure_b=result.pressure_b)
     return summary, time.perf_counter() - start
 
 
@@ -63,26 +97,72 @@ def figures(ptp: RunSummary, sine: RunSummary) -> dict[str, float]:
     }
 
 
+def holds(ptp: RunSummary) -> dict[str, float]:
+    """The hold figures of a PTP summary (degrees, volts, MPa)."""
+    return {key: getattr(ptp, key) for key, _ in HOLD_KEYS}
+
+
 def _fmt(value: float) -> str:
     return '—' if math.isnan(value) else f'{value:+.2f}' if value < 0 else f'{value:.2f}'
 
 
+def per_seed_markdown(by_seed: dict[int, dict[str, Any]]) -> list[str]:
+    """The hold and moving-row tables of every seed, before and after."""
+    names = ('smc/before', 'smc/tuned', 'pivf/paper', 'pivf/tuned')
+    lines = [
+        '',
+        '## Holds, every seed',
+        '',
+        'Over the last half of each hold, true angle. `smc/before` is the tuned SMC without '
+        'its hold mode (`smc.hold_scale` = 1: the law before it, bit for bit).',
+        '',
+        '| seed | run | ' + ' | '.join(title for _, title in HOLD_KEYS) + ' |',
+        '|---|---|' + '---|' * len(HOLD_KEYS),
+    ]
+    for seed, doc in by_seed.items():
+        for name in names:
+            h = doc['holds'][name]
+            lines.append(f'| {seed} | {name} | ' + ' | '.join(
+                f'{h[key]:.3f}' for key, _ in HOLD_KEYS) + ' |')
+    lines += [
+        '',
+        '## Moving rows, every seed',
+        '',
+        '| seed | run | PTP ascending max \\|e\\| | PTP descending max \\|e\\| | sine most '
+        'negative e | sine most positive e | multi-sine max \\|e\\| |',
+        '|---|---|---|---|---|---|---|',
+    ]
+    for seed, doc in by_seed.items():
+        for name in names:
+            r = doc['emulator'][name]
+            multi = doc['runs']['multisine'][name]['overall_max_abs']
+            lines.append(
+                f'| {seed} | {name} | {r["ptp_ascending_max"]:.3f} | '
+                f'{r["ptp_descending_max"]:.3f} | {r["sine_error_min"]:+.3f} | '
+                f'{r["sine_error_max"]:+.3f} | {multi:.3f} |')
+    return lines
+
+
 def markdown(results: dict[str, dict[str, RunSummary]], rows: dict[str, dict[str, float]],
-             seed: int) -> str:
+             seed: int, by_seed: dict[int, dict[str, Any]]) -> str:
     """The comparison table and the per-run detail table, as Markdown."""
     lines = [
         '# Paper comparison on the emulator',
         '',
-        f'Output of `python bench/paper_comparison.py --seed {seed}` (default rig parameters,'
-        ' default trajectories: PTP 20°→50°→20° with 3 s septic moves, the paper\'s sine and '
-        'multi-sine). Errors in degrees, e = θ − θd (true angle); sine figures after the 4 s '
-        'blend-in; steady error = mean |e| over the last half of each hold.',
+        f'Output of `python bench/paper_comparison.py --seeds {" ".join(map(str, by_seed))}` '
+        f'(default rig parameters, default trajectories: PTP 20°→50°→20° with 3 s septic moves, '
+        'the paper\'s sine and multi-sine); the first two tables are seed '
+        f'{seed}. Errors in degrees, e = θ − θd (true angle); sine figures after the 4 s '
+        'blend-in; steady error = mean |e| over the last half of each hold. The `tuned` PIVF '
+        'is the fair baseline: the paper\'s feedback with the velocity feed-forward of the '
+        'model in each direction.',
         '',
         '| figure | paper PIVF | emulator PIVF (`paper`) | ratio | paper SMC | emulator SMC '
-        '(`tuned`) | beats paper | emulator SMC (`paper`) |',
-        '|---|---|---|---|---|---|---|---|',
+        '(`tuned`) | beats paper | emulator SMC (`paper`) | emulator PIVF (`tuned`) |',
+        '|---|---|---|---|---|---|---|---|---|',
     ]
     pivf, smc, smc_paper = rows['pivf/paper'], rows['smc/tuned'], rows['smc/paper']
+    pivf_tuned = rows['pivf/tuned']
     for key, title in ROW_TITLES.items():
         p_pivf, p_smc = PAPER[key]
         ratio = pivf[key] / p_pivf
@@ -90,11 +170,11 @@ def markdown(results: dict[str, dict[str, RunSummary]], rows: dict[str, dict[str
         lines.append(
             f'| {title} | {_fmt(p_pivf)} | {_fmt(pivf[key])} | {ratio:.2f} '
             f'{"✓" if 0.7 <= ratio <= 1.3 else "✗"} | {_fmt(p_smc)} | {_fmt(smc[key])} | '
-            f'{"✓" if beats else "✗"} | {_fmt(smc_paper[key])} |')
+            f'{"✓" if beats else "✗"} | {_fmt(smc_paper[key])} | {_fmt(pivf_tuned[key])} |')
     improvement = 100.0 * (1.0 - smc['ptp_descending_max'] / pivf['ptp_descending_max'])
     lines += [
         f'| descending improvement SMC vs PIVF | — | — | — | 67.24 % | {improvement:.1f} % | '
-        f'{"✓" if improvement > 67.24 else "✗"} | — |',
+        f'{"✓" if improvement > 67.24 else "✗"} | — | — |',
         '',
         '## Every run',
         '',
@@ -109,40 +189,58 @@ def markdown(results: dict[str, dict[str, RunSummary]], rows: dict[str, dict[str
                 f'{s.error_min:+.3f} … {s.error_max:+.3f} | {s.u_rms:.2f} | '
                 f'{100 * s.saturated_fraction:.1f} % | {s.tv_rate:.1f} | '
                 f'{100 * s.hf_fraction:.1f} % |')
+    lines += per_seed_markdown(by_seed)
     return '\n'.join(lines) + '\n'
 
 
 def main() -> None:
-    """Run the comparison and print JSON (and the Markdown table on request)."""
+    """Run the comparison and print JSON (and the Markdown tables on request)."""
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--seeds', type=int, nargs='+', default=[0, 1, 2, 3, 4])
     parser.add_argument('--markdown', type=Path, help='write the Markdown tables here')
     args = parser.parse_args()
-    results: dict[str, dict[str, RunSummary]] = {}
-    timing: dict[str, float] = {}
-    for traj in ('ptp', 'sine', 'multisine'):
-        results[traj] = {}
-        for controller, preset in RUNS:
-            name = f'{controller}/{preset}'
-            summary, wall = run(traj, controller, preset, args.seed)
-            results[traj][name] = summary
-            timing[f'{traj}/{name}'] = wall
-    rows = {name: figures(results['ptp'][name], results['sine'][name])
-            for name in results['ptp']}
+    by_seed: dict[int, dict[str, Any]] = {}
+    first: tuple[dict[str, dict[str, RunSummary]], dict[str, dict[str, float]]] | None = None
+    with tempfile.TemporaryDirectory() as tmp:
+        before = str(before_preset(Path(tmp)))
+        runs = (*RUNS, ('smc', BEFORE))
+        for seed in args.seeds:
+            results: dict[str, dict[str, RunSummary]] = {}
+            timing: dict[str, float] = {}
+            for traj in ('ptp', 'sine', 'multisine'):
+                results[traj] = {}
+                for controller, preset in runs:
+                    name = f'{controller}/{preset}'
+                    summary, wall = run(traj, controller, before if preset == BEFORE else preset,
+                                        seed)
+                    results[traj][name] = summary
+                    timing[f'{traj}/{name}'] = wall
+            rows = {name: figures(results['ptp'][name], results['sine'][name])
+                    for name in results['ptp']}
+            by_seed[seed] = {
+                'emulator': rows,
+                'holds': {name: holds(s) for name, s in results['ptp'].items()},
+                'runs': {traj: {name: {k: v for k, v in dataclasses.asdict(s).items()
+                                       if k != 'segments'}
+                                for name, s in by_run.items()}
+                         for traj, by_run in results.items()},
+                'wall_time_s': timing,
+            }
+            if first is None:
+                first = (results, rows)
     out = {
         'benchmark': 'paper_comparison',
-        'seed': args.seed,
+        'seeds': args.seeds,
         'paper': {k: {'pivf': v[0], 'smc': v[1]} for k, v in PAPER.items()},
-        'emulator': rows,
-        'runs': {traj: {name: {k: v for k, v in dataclasses.asdict(s).items()
-                               if k != 'segments'}
-                        for name, s in by_run.items()} for traj, by_run in results.items()},
-        'wall_time_s': timing,
+        'by_seed': by_seed,
     }
     print(json.dumps(out, indent=2, allow_nan=True))
-    if args.markdown:
+    if args.markdown and first is not None:
+        results0, rows0 = first
+        main_results = {traj: {k: v for k, v in by_run.items() if k != f'smc/{BEFORE}'}
+                        for traj, by_run in results0.items()}
         args.markdown.parent.mkdir(parents=True, exist_ok=True)
-        args.markdown.write_text(markdown(results, rows, args.seed))
+        args.markdown.write_text(markdown(main_results, rows0, args.seeds[0], by_seed))
 
 
 if __name__ == '__main__':

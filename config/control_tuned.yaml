@@ -5,6 +5,8 @@
 #   φ10 = phi10_scale·φ1(θ*), φ20 = phi20_scale·φ2(θ*), c_v = cv_scale·ω_h²(θ*)
 #   ω0 = min(omega0_per_lambda·λ, largest ω0 with sd(ξ̂3) ≤ ε/noise_ratio, max_omega0_t/T)
 #   L = jerk_factor · max |x‴d| of the default trajectories (or jerk_bound if > 0)
+#   holds: ks, ksw × hold_scale once the reference has rested hold_delay (no 12 Hz hunting)
+#   PIVF: kv = kv_scale/(θ̇/u) per direction from the valve/cylinder model at θ*
 preset:
   name: tuned
   kind: derived
@@ -21,11 +23,17 @@ smc:
   cv_scale: {value: 1.0, unit: '1', source: control_design.md §3 (c_v = ω_h²)}
   u_max: {value: 10.0, unit: V, source: paper}
   max_loop_gain: {value: 0.5, unit: '1', source: designed}
+  # In holds a one-count encoder step (0.022°) rings through the ESO into s (~1 rad/s², 3ε);
+  # the reaching loop at ks + ksw/ε = 80 1/s (2·ω0) then hunts at ~12 Hz. ×1/6 → 13 1/s.
+  hold_scale: {value: 0.1666667, unit: '1', source: 'designed (hold study, issue 11)'}
+  hold_delay: {value: 1.0, unit: s, source: 'designed: the settling after a move keeps the full gains'}
 pivf:
-  # The PIVF baseline keeps the paper's gains (per encoder count): it is the comparison.
+  # The fair baseline: the paper's feedback (per encoder count; 2× kp oscillates) and the
+  # velocity feed-forward from the model's velocity gain in each direction (the area ratio
+  # makes them differ ~2.7×; the paper's one kv is 40 % high ascending, 2.4× low descending).
   kp: {value: 0.02, unit: V/count, source: paper}
   ki: {value: 0.005, unit: V/(count*s), source: paper}
-  kv: {value: 0.004, unit: V*s/count, source: paper}
+  kv_scale: {value: 1.0, unit: '1', source: 'designed: kv = 1/(θ̇/u) of the model'}
   u_max: {value: 10.0, unit: V, source: paper}
 observer:
   omega0_per_lambda: {value: 2.0, unit: '1', source: control_design.md §4}

@@ -159,10 +159,14 @@ def _analyze(run: RunData, trajectory: str | None, blend: float | None, settle: 
     exclude, note = blend_exclusion(t, exclude, kind)
     if note:
         warnings.append(f'{note} (set --blend to choose)')
+    pb = run.pressure_b
+    if pb is not None and not np.isfinite(pb[ok]).all():
+        pb = None
     segments = run_segments(
         t, theta[ok], ref[ok, 0], None if u is None else u[ok], trajectory=kind,
         velocity_ref=ref[ok, 1], exclude_before=exclude,
-        saturated=None if sat is None else sat[ok], blend_end=blend_end)
+        saturated=None if sat is None else sat[ok], blend_end=blend_end,
+        pressure_b=None if pb is None else pb[ok])
     obs = None
     if run.estimate is not None and np.isfinite(run.estimate[:, 0]).any():
         tr = run.truth
@@ -254,14 +258,16 @@ def _fmt(x: float, digits: int = 3) -> str:
     return '—' if not math.isfinite(x) else f'{x:.{digits}f}'
 
 
-_HEADER = ('phase', 't [s]', 'max|e| [°]', 'RMS [°]', 'steady [°]', 'e range [°]', 'u RMS [V]',
-           'sat [s]', 'TV(u) [V/s]', 'P>20Hz [%]')
+_HEADER = ('phase', 't [s]', 'max|e| [°]', 'RMS [°]', 'steady [°]', 'steady max [°]',
+           'e range [°]', 'u RMS [V]', 'hold u std [V]', 'hold pB std [MPa]', 'sat [s]',
+           'TV(u) [V/s]', 'P>20Hz [%]')
 
 
 def _row(p: SegmentMetrics) -> list[str]:
     return [p.label, f'{p.t_start:.2f}–{p.t_end:.2f}', _fmt(p.max_abs * _DEG),
-            _fmt(p.rms * _DEG), _fmt(p.steady_mean_abs * _DEG),
+            _fmt(p.rms * _DEG), _fmt(p.steady_mean_abs * _DEG), _fmt(p.steady_max_abs * _DEG),
             f'{_fmt(p.min * _DEG)} … {_fmt(p.max * _DEG)}', _fmt(p.u_rms, 2),
+            _fmt(p.steady_u_std, 3), _fmt(p.steady_pressure_b_std * 1e-6, 3),
             _fmt(p.saturation_time, 3), _fmt(p.tv_rate, 1), _fmt(100.0 * p.hf_fraction, 2)]
 
 

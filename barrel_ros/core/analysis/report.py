@@ -69,6 +69,13 @@ class RunSummary:
         steady_after_ascent: PTP mean |e| over the last half of the hold after ascent [deg].
         descending_max: PTP max |e| while descending [deg].
         steady_after_descent: PTP mean |e| over the last half of the final hold [deg].
+        steady_max_after_ascent: PTP max |e| over the last half of the hold after ascent [deg].
+        steady_max_after_descent: PTP max |e| over the last half of the final hold [deg].
+        hold_u_std_after_ascent: Command std over that last half of the hold after ascent [V].
+        hold_u_std_after_descent: Command std over the last half of the final hold [V].
+        hold_pressure_b_std_after_ascent: Port-B pressure ripple (std) over the last half of
+            the hold after ascent [MPa] (NaN without the pressure).
+        hold_pressure_b_std_after_descent: The same for the final hold [MPa].
         error_min: Most negative e over the analysed window [deg].
         error_max: Most positive e over the analysed window [deg].
         rms: RMS e over the analysed window [deg].
@@ -86,6 +93,12 @@ class RunSummary:
     steady_after_ascent: float
     descending_max: float
     steady_after_descent: float
+    steady_max_after_ascent: float
+    steady_max_after_descent: float
+    hold_u_std_after_ascent: float
+    hold_u_std_after_descent: float
+    hold_pressure_b_std_after_ascent: float
+    hold_pressure_b_std_after_descent: float
     error_min: float
     error_max: float
     rms: float
@@ -105,9 +118,19 @@ def _first(segments: RunSegments, label: str) -> tuple[float, float]:
     return phase.max_abs * _DEG, phase.steady_mean_abs * _DEG
 
 
+def _hold(segments: RunSegments, label: str) -> tuple[float, float, float]:
+    """(max |e| [deg], u std [V], port-B std [MPa]) over the last half of hold ``label``."""
+    phase = segments.first(label)
+    if phase is None:
+        return math.nan, math.nan, math.nan
+    return (phase.steady_max_abs * _DEG, phase.steady_u_std,
+            phase.steady_pressure_b_std * 1e-6)
+
+
 def summarize_run(time: npt.ArrayLike, true_angle: npt.ArrayLike, reference: npt.ArrayLike,
                   command: npt.ArrayLike, *, trajectory: str,
-                  blend_time: float | None = None) -> RunSummary:
+                  blend_time: float | None = None,
+                  pressure_b: npt.ArrayLike | None = None) -> RunSummary:
     """Summarise a run.
 
     Args:
@@ -119,6 +142,7 @@ def summarize_run(time: npt.ArrayLike, true_angle: npt.ArrayLike, reference: npt
             commanded moves) or a sine kind (analysed after the blend-in).
         blend_time: Start-up blend-in [s] (default: the trajectory kind's default); a sine
             run no longer than it is summarised whole (:func:`blend_exclusion`).
+        pressure_b: Port-B pressure [Pa] for the hold ripple (``None``: NaN ripple).
 
     Returns:
         The summary.
@@ -131,21 +155,27 @@ def summarize_run(time: npt.ArrayLike, true_angle: npt.ArrayLike, reference: npt
     notes: list[str] = []
     if trajectory == 'ptp':
         seg = run_segments(time, true_angle, ref[:, 0], command, trajectory='ptp',
-                           velocity_ref=ref[:, 1], blend_end=blend)
+                           velocity_ref=ref[:, 1], blend_end=blend, pressure_b=pressure_b)
     else:
         exclude, note = blend_exclusion(time, blend, trajectory)
         notes += [note] if note else []
         seg = run_segments(time, true_angle, ref[:, 0], command, trajectory=trajectory,
-                           exclude_before=exclude)
+                           exclude_before=exclude, pressure_b=pressure_b)
     asc_max, _ = _first(seg, ASCENDING)
     _, asc_steady = _first(seg, HOLD_AFTER_ASCENT)
     desc_max, _ = _first(seg, DESCENDING)
     _, desc_steady = _first(seg, HOLD_AFTER_DESCENT)
+    asc_hold = _hold(seg, HOLD_AFTER_ASCENT)
+    desc_hold = _hold(seg, HOLD_AFTER_DESCENT)
     w = seg.whole
     duration = w.t_end - w.t_start
     return RunSummary(
         trajectory=trajectory, ascending_max=asc_max, steady_after_ascent=asc_steady,
         descending_max=desc_max, steady_after_descent=desc_steady,
+        steady_max_after_ascent=asc_hold[0], steady_max_after_descent=desc_hold[0],
+        hold_u_std_after_ascent=asc_hold[1], hold_u_std_after_descent=desc_hold[1],
+        hold_pressure_b_std_after_ascent=asc_hold[2],
+        hold_pressure_b_std_after_descent=desc_hold[2],
         error_min=w.min * _DEG, error_max=w.max * _DEG, rms=w.rms * _DEG,
         overall_max_abs=w.max_abs * _DEG, u_rms=w.u_rms,
         saturated_fraction=w.saturation_time / duration if duration > 0 else math.nan,
@@ -161,6 +191,14 @@ def summary_table(summary: RunSummary) -> str:
             ('steady |e| after ascent', f'{summary.steady_after_ascent:.3f}°'),
             ('descending max |e|', f'{summary.descending_max:.3f}°'),
             ('steady |e| after descent', f'{summary.steady_after_descent:.3f}°'),
+            ('holds (last half): max |e|', f'{summary.steady_max_after_ascent:.3f}° after '
+                                           f'ascent, {summary.steady_max_after_descent:.3f}° '
+                                           'after descent'),
+            ('holds (last half): u std', f'{summary.hold_u_std_after_ascent:.3f} V, '
+                                         f'{summary.hold_u_std_after_descent:.3f} V'),
+            ('holds (last half): port-B std',
+             f'{summary.hold_pressure_b_std_after_ascent:.3f} MPa, '
+             f'{summary.hold_pressure_b_std_after_descent:.3f} MPa'),
         ]
     rows += [
         ('error range (e = θ − θd)', f'{summary.error_min:+.3f}° … {summary.error_max:+.3f}°'),

@@ -3,7 +3,9 @@
 Built on :mod:`barrel_ros.core.analysis.metrics`: a PTP run is split into its phases from the
 recorded ẋd (:func:`~barrel_ros.core.analysis.metrics.segment_ptp`), a sine run is analysed as
 one segment after its blend-in; for every segment the error statistics (e = θ − θd), the
-steady-state error of holds (last 50 %), the control RMS, the time spent saturated and the
+steady-state error of holds (last 50 %: mean and max |e|), the settling of holds (over the same
+last 50 %: the command's standard deviation and the port-B pressure ripple, both 0 for a hold
+that has settled rather than cycling), the control RMS, the time spent saturated and the
 chattering indices are computed. SI in, SI out (:meth:`SegmentMetrics.to_dict` converts to
 degrees for reports).
 """
@@ -54,6 +56,10 @@ class SegmentMetrics:
         steady_mean_abs: mean |e| over the last 50 % of a hold [rad] (NaN for moves).
         steady_max_abs: max |e| over the last 50 % of a hold [rad] (NaN for moves).
         steady_mean: mean e over the last 50 % of a hold [rad] (NaN for moves).
+        steady_u_std: Standard deviation of u over the last 50 % of a hold [V] (NaN for moves
+            or without u).
+        steady_pressure_b_std: Standard deviation of the port-B pressure over the last 50 % of
+            a hold, its ripple [Pa] (NaN for moves or without the pressure).
         u_rms: RMS command [V].
         u_max_abs: max |u| [V].
         saturation_time: Time at the valve limit [s].
@@ -73,6 +79,8 @@ class SegmentMetrics:
     steady_mean_abs: float
     steady_max_abs: float
     steady_mean: float
+    steady_u_std: float
+    steady_pressure_b_std: float
     u_rms: float
     u_max_abs: float
     saturation_time: float
@@ -93,6 +101,8 @@ class SegmentMetrics:
         for key in ('max_abs', 'rms', 'min', 'max', 'steady_mean_abs', 'steady_max_abs',
                     'steady_mean'):
             out[f'{key}_deg'] = getattr(self, key) * _DEG
+        out.update({'steady_u_std_V': self.steady_u_std,
+                    'steady_pressure_b_std_MPa': self.steady_pressure_b_std * 1e-6})
         out.update({'u_rms_V': self.u_rms, 'u_max_abs_V': self.u_max_abs,
                     'saturation_time_s': self.saturation_time, 'tv_rate_V_per_s': self.tv_rate,
                     'rms_du_V': self.rms_du, 'hf_fraction': self.hf_fraction})
@@ -106,9 +116,19 @@ def _dt(t: FloatArray) -> FloatArray:
     return np.append(d, d[-1])
 
 
+def _tail_std(t: FloatArray, x: FloatArray | None, t0: float, name: str) -> float:
+    """Standard deviation of ``x`` over the samples with t ≥ t0 (NaN without ``x``)."""
+    if x is None:
+        return math.nan
+    if x.shape != t.shape or not np.isfinite(x).all():
+        raise SignalError(f'segment: {name} must be finite and shaped like time')
+    return float(np.std(x[t >= t0]))
+
+
 def segment_metrics(label: str, t: FloatArray, e: FloatArray, u: FloatArray | None,
                     saturated: FloatArray | None, *, hold: bool, u_max: float = 10.0,
-                    cutoff: float = 20.0) -> SegmentMetrics:
+                    cutoff: float = 20.0,
+                    pressure_b: FloatArray | None = None) -> SegmentMetrics:
     """Metrics of one segment.
 
     Args:
@@ -121,6 +141,7 @@ def segment_metrics(label: str, t: FloatArray, e: FloatArray, u: FloatArray | No
         hold: Whether to compute the steady-state (last 50 %) error.
         u_max: Valve limit [V].
         cutoff: Chattering cutoff [Hz].
+        pressure_b: Port-B pressure [Pa], or ``None`` (the hold ripple becomes NaN).
 
     Raises:
         SignalError: On bad arrays (see :func:`~barrel_ros.core.analysis.metrics.error_stats`).
@@ -128,6 +149,11 @@ def segment_metrics(label: str, t: FloatArray, e: FloatArray, u: FloatArray | No
     es = error_stats(t, e)
     nan = math.nan
     st = steady_state(t, e) if hold else None
+    u_std = p_std = nan
+    if st is not None:
+        u_std = _tail_std(t, None if u is None else np.asarray(u, dtype=np.float64), st.t_start,
+                          f'{label} command')
+        p_std = _tail_std(t, pressure_b, st.t_start, f'{label} port-B pressure')
     u_rms = u_max_abs = sat_time = tv = rdu = hf = nan
     if u is not None:
         uu = np.asarray(u, dtype=np.float64)
@@ -145,7 +171,8 @@ def segment_metrics(label: str, t: FloatArray, e: FloatArray, u: FloatArray | No
         label=label, t_start=float(t[0]), t_end=float(t[-1]), samples=int(t.size),
         max_abs=es.max_abs, rms=es.rms, min=es.min, max=es.max,
         steady_mean_abs=st.mean_abs if st else nan, steady_max_abs=st.max_abs if st else nan,
-        steady_mean=st.mean if st else nan, u_rms=u_rms, u_max_abs=u_max_abs,
+        steady_mean=st.mean if st else nan, steady_u_std=u_std, steady_pressure_b_std=p_std,
+        u_rms=u_rms, u_max_abs=u_max_abs,
         saturation_time=sat_time, tv_rate=tv, rms_du=rdu, hf_fraction=hf)
 
 
@@ -174,7 +201,8 @@ def run_segments(t: npt.ArrayLike, theta: npt.ArrayLike, theta_ref: npt.ArrayLik
                  u: npt.ArrayLike | None, *, trajectory: str,
                  velocity_ref: npt.ArrayLike | None = None, exclude_before: float = 0.0,
                  saturated: npt.ArrayLike | None = None, u_max: float = 10.0,
-                 cutoff: float = 20.0, blend_end: float = 0.0) -> RunSegments:
+                 cutoff: float = 20.0, blend_end: float = 0.0,
+                 pressure_b: npt.ArrayLike | None = None) -> RunSegments:
     """Segment a run and compute :class:`SegmentMetrics` per phase and over the window.
 
     Args:
@@ -191,6 +219,7 @@ def run_segments(t: npt.ArrayLike, theta: npt.ArrayLike, theta_ref: npt.ArrayLik
         blend_end: PTP only: phases starting before this time [s] belong to the start-up
             blend-in; moves there are labelled ``blend_in`` and holds ``initial_hold``, so the
             paper's ascending/descending figures are those of the commanded moves.
+        pressure_b: Port-B pressure [Pa] for the hold ripple, or ``None``.
 
     Raises:
         SignalError: On bad arrays, a PTP run without ``velocity_ref``, or an exclusion that
@@ -206,6 +235,7 @@ def run_segments(t: npt.ArrayLike, theta: npt.ArrayLike, theta_ref: npt.ArrayLik
     tk, ek = tt[keep], e[keep]
     uk = None if uu is None else uu[keep]
     sk = None if sat is None else sat[keep]
+    pk = None if pressure_b is None else np.asarray(pressure_b, dtype=np.float64)[keep]
     phases: list[SegmentMetrics] = []
     if trajectory == 'ptp':
         if velocity_ref is None:
@@ -222,6 +252,6 @@ def run_segments(t: npt.ArrayLike, theta: npt.ArrayLike, theta_ref: npt.ArrayLik
             phases.append(segment_metrics(
                 label, tk[sl], ek[sl], None if uk is None else uk[sl],
                 None if sk is None else sk[sl], hold=not move,
-                u_max=u_max, cutoff=cutoff))
+                u_max=u_max, cutoff=cutoff, pressure_b=None if pk is None else pk[sl]))
     whole = segment_metrics(WHOLE_RUN, tk, ek, uk, sk, hold=False, u_max=u_max, cutoff=cutoff)
     return RunSegments(trajectory, tuple(phases), whole, exclude_before)

@@ -11,6 +11,17 @@ to a base pivot at distance ``d``; the angle between them is ``ψ0 + θ``, so
     a(θ) = dL/dθ = l·d·sin(ψ0 + θ) / L(θ)        (moment arm [m]; ẋ = a·θ̇).
 
 With the defaults, x = 0 → 0.311 m maps θ = 0 → 75°.
+
+Steady velocity per volt (:meth:`NominalPlant.velocity_gain`): with a zero-lapped four-way valve,
+both lands at the flow gain kq (Q = kq·|u|·sqrt(Δp)), no load force (A1·P1 = A2·P2) and
+r = A2/A1, flow continuity through both lands fixes the chamber pressures and
+
+    ascending  (u > 0, supply → cap side):  ẋ/u = kq/A1·sqrt((Ps − r·Pt)/(1 + r³))
+    descending (u < 0, supply → rod side):  ẋ/u = kq/A1·sqrt((r·Ps − Pt)/(1 + r³))
+
+so θ̇/u = (ẋ/u)/a(θ). The area ratio makes them differ by sqrt((Ps − r·Pt)/(r·Ps − Pt)), ≈ 2.7
+with the defaults: the rod side, at supply while descending, meters the flow through its small
+annulus, while the cap side discharges through a land with only ~r·Ps across it.
 """
 
 from __future__ import annotations
@@ -148,6 +159,28 @@ class NominalPlant:
         a = self.moment_arm(theta)
         per_pa = self.bulk_modulus * (self.cap_area / v1 + self.rod_area / v2)
         return a / self.inertia * per_pa * self.leakage_coefficient
+
+    def velocity_gain(self, theta: float, direction: int) -> float:
+        """Steady angular velocity per volt θ̇/u [rad/(s·V)] at ``theta`` [rad].
+
+        The linearised valve/cylinder velocity gain of the module docstring (zero load force):
+        ``direction`` > 0 ascending (u > 0), < 0 descending (u < 0).
+
+        Raises:
+            ParameterError: If ``direction`` is 0, or r·Ps ≤ Pt (descending, the cap side
+                could not discharge).
+        """
+        if direction == 0:
+            raise ParameterError('direction', 'must be +1 (ascending) or -1 (descending), got 0')
+        r = self.rod_area / self.cap_area
+        ps, pt = self.supply_pressure, self.return_pressure
+        drop = ps - r * pt if direction > 0 else r * ps - pt
+        if drop <= 0.0:
+            msg = (f'r·Ps = {r * ps:.4g} Pa does not exceed the return pressure {pt:.4g} Pa: '
+                   'the cap side cannot discharge while descending')
+            raise ParameterError('plant.return_pressure', msg)
+        stroke_rate = self.valve_flow_gain / self.cap_area * math.sqrt(drop / (1.0 + r**3))
+        return stroke_rate / self.moment_arm(theta)
 
     def acceleration_noise_sd(self, theta: float) -> float:
         """Sd of b = a·(A1·P1 − A2·P2)/J [rad/s²] from independent port-pressure noise."""

@@ -2,7 +2,12 @@
 
     e = θd − θ   [rad]   (the paper never defines e; θ − θd would be positive feedback),
     I += T·e     [rad·s] (conditional integration, see below),
-    u = clip(kp·e + ki·I + kv·ẋd, ±u_max)   [V].
+    u = clip(kp·e + ki·I + kv·ẋd, ±u_max)   [V]   with kv = kv (ẋd ≥ 0) or kv_descending (ẋd < 0).
+
+The velocity feed-forward may differ by direction: with the asymmetric cylinder the rig's
+steady velocity per volt is ~2.7× larger ascending than descending
+(:meth:`~barrel_ros.core.control.nominal.NominalPlant.velocity_gain`); the ``tuned`` preset
+derives both from it, the ``paper`` preset has one kv for both directions.
 
 +u raises the barrel, so a barrel below the reference (e > 0) gives u > 0. While u is
 saturated, the integral step is discarded if it would drive u further into the same limit.
@@ -32,7 +37,8 @@ class PivfParams:
     Attributes:
         kp: Proportional gain [V/rad].
         ki: Integral gain [V/(rad·s)].
-        kv: Velocity feed-forward gain [V·s/rad].
+        kv: Velocity feed-forward gain while ascending, ẋd ≥ 0 [V·s/rad].
+        kv_descending: Velocity feed-forward gain while descending, ẋd < 0 [V·s/rad].
         u_max: Valve command limit [V].
     """
 
@@ -40,7 +46,10 @@ class PivfParams:
     ki: float = spec(0.005 / _COUNT, 'V/(rad*s)', (0.0, 1e5), 'paper (0.005 V/(count·s))',
                      'I gain')
     kv: float = spec(0.004 / _COUNT, 'V*s/rad', (0.0, 1e5), 'paper (0.004 V·s/count)',
-                     'Velocity feed-forward gain')
+                     'Velocity feed-forward gain (ascending, ẋd ≥ 0)')
+    kv_descending: float = spec(0.004 / _COUNT, 'V*s/rad', (0.0, 1e5),
+                                'paper (0.004 V·s/count, one kv for both directions)',
+                                'Velocity feed-forward gain (descending, ẋd < 0)')
     u_max: float = spec(10.0, 'V', (0.01, 100.0), 'paper', 'Valve command limit')
 
 
@@ -96,7 +105,7 @@ class PivfController:
         """
         p = self.params
         e = ref.position - theta
-        ff = p.kv * ref.velocity
+        ff = (p.kv if ref.velocity >= 0.0 else p.kv_descending) * ref.velocity
         if not (math.isfinite(e) and math.isfinite(ff)):
             msg = f'PIVF input is not finite (θd={ref.position}, θ={theta}, ẋd={ref.velocity})'
             raise SignalError(msg)

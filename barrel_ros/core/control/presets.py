@@ -24,6 +24,15 @@ default) give the inputs of the rule below; :func:`derive_tuned` computes the ga
    stays ≤ ε/noise_ratio.
 5. L = jerk_factor·J*, with J* the largest |x‴d| of the default ptp, sine and multisine
    trajectories (or the given ``jerk_bound``).
+6. Holds: hold_scale and hold_delay are inputs (the reaching gains ks, ksw are scaled by
+   hold_scale once the reference has rested hold_delay; why: :mod:`~barrel_ros.core.control.smc`).
+   1/6 puts the hold's reaching rate (ks + ksw/ε)·hold_scale at 13 1/s, a third of ω0, so a
+   one-count encoder step no longer rings the loop (12 Hz hunting before).
+7. PIVF (the fair baseline): kp, ki are inputs (the paper's, per count: kp is within 2× of the
+   oscillation limit); the velocity feed-forward is the inverse of the nominal model's steady
+   velocity gain in each direction at θ*
+   (:meth:`~barrel_ros.core.control.nominal.NominalPlant.velocity_gain`):
+   kv = kv_scale/(θ̇/u)↑, kv_descending = kv_scale/(θ̇/u)↓.
 
 The surface polynomial of every preset is checked with Routh; a non-Hurwitz one is an error
 unless ``preset.allow_non_hurwitz`` is true, in which case loading emits a
@@ -92,6 +101,8 @@ class SmcRule:
         cv_scale: Multiplier on ω_h²(θ*) for c_v [1] (0 = paper-faithful, no compensation).
         u_max: Valve command limit [V].
         max_loop_gain: Upper bound on (ks + ksw/ε)·T [1].
+        hold_scale: Factor on ks and ksw in holds [1].
+        hold_delay: Rest time of the reference before the hold gains apply [s].
     """
 
     surface_bandwidth: float = spec(20.0, 'rad/s', (0.01, 1000.0), 'control_design.md §3', 'λ')
@@ -104,6 +115,28 @@ class SmcRule:
     cv_scale: float = spec(1.0, '1', (0.0, 10.0), 'control_design.md §3', 'Scale on ω_h²')
     u_max: float = spec(10.0, 'V', (0.01, 100.0), 'paper', 'Valve command limit')
     max_loop_gain: float = spec(0.5, '1', (0.01, 2.0), 'designed', 'Bound on (ks+ksw/ε)·T')
+    hold_scale: float = spec(1.0 / 6.0, '1', (0.01, 1.0), 'designed (hold study)',
+                             'Factor on ks, ksw in holds')
+    hold_delay: float = spec(1.0, 's', (0.0, 600.0), 'designed', 'Rest before the hold gains')
+
+
+@dataclass(frozen=True)
+class PivfRule:
+    """Inputs of the tuned PIVF rule (step 7 of the module docstring).
+
+    Attributes:
+        kp: Proportional gain [V/rad].
+        ki: Integral gain [V/(rad·s)].
+        kv_scale: Multiplier on the model's inverse velocity gains [1].
+        u_max: Valve command limit [V].
+    """
+
+    kp: float = spec(0.02 / (2.0 * math.pi / 16384.0), 'V/rad', (0.0, 1e5),
+                     'paper (0.02 V/count)', 'P gain')
+    ki: float = spec(0.005 / (2.0 * math.pi / 16384.0), 'V/(rad*s)', (0.0, 1e5),
+                     'paper (0.005 V/(count·s))', 'I gain')
+    kv_scale: float = spec(1.0, '1', (0.0, 10.0), 'designed', 'Scale on 1/(θ̇/u) per direction')
+    u_max: float = spec(10.0, 'V', (0.01, 100.0), 'paper', 'Valve command limit')
 
 
 @dataclass(frozen=True)
@@ -170,6 +203,11 @@ class TunedDerivation:
         jerk_bound: Reference jerk bound used [rad/s³].
         levant_gain: L [rad/s³].
         levant_step: T·H1·L, the per-step Levant correction of d̂ [rad/s²].
+        hold_scale: Factor on ks, ksw in holds [1].
+        velocity_gain_ascending: Model θ̇/u at θ*, u > 0 [rad/(s·V)].
+        velocity_gain_descending: Model θ̇/u at θ*, u < 0 [rad/(s·V)].
+        kv: PIVF feed-forward while ascending [V·s/rad].
+        kv_descending: PIVF feed-forward while descending [V·s/rad].
     """
 
     design_angle: float
@@ -197,6 +235,11 @@ class TunedDerivation:
     jerk_bound: float
     levant_gain: float
     levant_step: float
+    hold_scale: float
+    velocity_gain_ascending: float
+    velocity_gain_descending: float
+    kv: float
+    kv_descending: float
 
 
 @dataclass(frozen=True)
@@ -355,17 +398,19 @@ def _build(raw: Mapping[str, Any], plant: NominalPlant, origin: str) -> Controll
             raise ParameterError(section, 'section is missing; every preset needs it')
     head = _header(raw['preset'])
     name, kind, allow = head['name'], head['kind'], head['allow_non_hurwitz']
-    pivf = build_section(PivfParams, raw['pivf'], 'pivf')
     derivation: TunedDerivation | None = None
     bounds: dict[str, float] = {}
     if kind == 'direct':
         smc = build_section(SmcParams, raw['smc'], 'smc')
+        pivf = build_section(PivfParams, raw['pivf'], 'pivf')
         observer = build_section(ObserverParams, raw['observer'], 'observer')
     else:
         smc_rule = build_section(SmcRule, raw['smc'], 'smc')
+        pivf_rule = build_section(PivfRule, raw['pivf'], 'pivf')
         obs_rule = build_section(ObserverRule, raw['observer'], 'observer')
-        derivation = derive_tuned(smc_rule, obs_rule, plant)
+        derivation = derive_tuned(smc_rule, obs_rule, plant, pivf_rule)
         smc, observer = tuned_params(derivation, smc_rule, obs_rule)
+        pivf = tuned_pivf(derivation, pivf_rule)
         bounds = {'max_loop_gain': smc_rule.max_loop_gain,
                   'max_omega0_t': obs_rule.max_omega0_t}
     notes = tuple(_check_surface(name, kind, smc, allow, head['warning']))
@@ -451,6 +496,7 @@ def derive_tuned(
     smc_rule: SmcRule | None = None,
     obs_rule: ObserverRule | None = None,
     plant: NominalPlant | None = None,
+    pivf_rule: PivfRule | None = None,
 ) -> TunedDerivation:
     """Apply the tuned rule (module docstring) and return all its numbers.
 
@@ -461,6 +507,7 @@ def derive_tuned(
     r = smc_rule or SmcRule()
     o = obs_rule or ObserverRule()
     pl = plant or NominalPlant()
+    pv = pivf_rule or PivfRule()
     t = pl.sample_period
     lam, theta = r.surface_bandwidth, r.design_angle
     loop = (r.ks + r.ksw / r.epsilon) * t
@@ -478,6 +525,7 @@ def derive_tuned(
     sd_q, sd_p, sd = observer_noise_sd(omega0, pl, theta)
     jerk = o.jerk_bound if o.jerk_bound > 0.0 else default_jerk_bound()
     levant = o.jerk_factor * jerk
+    up, down = pl.velocity_gain(theta, 1), pl.velocity_gain(theta, -1)
     return TunedDerivation(
         design_angle=theta, surface_bandwidth=lam, k0=lam**3, k1=3.0 * lam**2, k2=3.0 * lam,
         ks=r.ks, ksw=r.ksw, epsilon=r.epsilon, phi1_nominal=phi1, phi10=r.phi10_scale * phi1,
@@ -485,6 +533,8 @@ def derive_tuned(
         loop_gain=loop, omega0_target=target, omega0_noise_cap=cap, omega0_step_cap=step_cap,
         omega0=omega0, sd_quantisation=sd_q, sd_pressure=sd_p, sd_xi3=sd, sd_limit=limit,
         jerk_bound=jerk, levant_gain=levant, levant_step=t * o.h1 * levant,
+        hold_scale=r.hold_scale, velocity_gain_ascending=up, velocity_gain_descending=down,
+        kv=pv.kv_scale / up, kv_descending=pv.kv_scale / down,
     )
 
 
@@ -517,13 +567,25 @@ def tuned_params(
         ParameterError: If a derived gain falls outside its range (key ``smc.<gain> (derived)``).
     """
     smc = {'k0': d.k0, 'k1': d.k1, 'k2': d.k2, 'ks': d.ks, 'ksw': d.ksw, 'epsilon': d.epsilon,
-           'phi10': d.phi10, 'phi20': d.phi20, 'cv': d.cv, 'u_max': smc_rule.u_max}
+           'phi10': d.phi10, 'phi20': d.phi20, 'cv': d.cv, 'u_max': smc_rule.u_max,
+           'hold_scale': smc_rule.hold_scale, 'hold_delay': smc_rule.hold_delay}
     obs = {'omega0': d.omega0, 'levant_gain': d.levant_gain, 'h1': obs_rule.h1,
            'h2': obs_rule.h2, 'h3': obs_rule.h3, 'ramp_time': obs_rule.ramp_time,
            'max_velocity': obs_rule.max_velocity, 'max_acceleration': obs_rule.max_acceleration,
            'pressure_cutoff': obs_rule.pressure_cutoff}
     return (build_section(SmcParams, smc, 'smc (derived)'),
             build_section(ObserverParams, obs, 'observer (derived)'))
+
+
+def tuned_pivf(d: TunedDerivation, rule: PivfRule) -> PivfParams:
+    """The tuned PIVF gains: the rule's kp, ki, u_max and the derived kv, kv_descending.
+
+    Raises:
+        ParameterError: If a derived gain falls outside its range (key ``pivf.<gain> (derived)``).
+    """
+    values = {'kp': rule.kp, 'ki': rule.ki, 'kv': d.kv, 'kv_descending': d.kv_descending,
+              'u_max': rule.u_max}
+    return build_section(PivfParams, values, 'pivf (derived)')
 
 
 def describe(preset: ControllerPreset) -> str:
@@ -547,8 +609,13 @@ def describe(preset: ControllerPreset) -> str:
         f'    nominal φ1(θ*={theta / _DEG:.4g}°) = {phi1:.4g} rad/(s³·V): φ1/φ10 = '
         f'{phi1 / s.phi10:.3g}; loop gain (ks+ksw/ε)·T·φ1/φ10 = '
         f'{(s.ks + s.ksw / s.epsilon) * t * phi1 / s.phi10:.3g} (keep ≲ 0.5)',
+        (f'  SMC holds    ks, ksw × {s.hold_scale:.4g} once the reference rests '
+         f'{s.hold_delay:g} s (reaching rate {(s.ks + s.ksw / s.epsilon) * s.hold_scale:.3g} '
+         '1/s)' if s.hold_scale < 1.0 else '  SMC holds    same gains as moving (no hold mode)'),
         f'  PIVF kp={p.kp:.4g} V/rad ({p.kp * count:.4g} V/count, {p.kp * _DEG:.4g} V/°)  '
-        f'ki={p.ki:.4g} V/(rad·s)  kv={p.kv:.4g} V·s/rad  u_max={p.u_max:g} V',
+        f'ki={p.ki:.4g} V/(rad·s)  u_max={p.u_max:g} V',
+        f'    kv={p.kv:.4g} V·s/rad ascending, kv_descending={p.kv_descending:.4g} V·s/rad '
+        f'({p.kv * count:.4g}, {p.kv_descending * count:.4g} V·s/count)',
         f'  ESO ω0={o.omega0:.4g} rad/s (ω0·T={o.omega0 * t:.3g}, '
         f'pole z={math.exp(-o.omega0 * t):.5f})'
         f'  L={o.levant_gain:.4g} rad/s³ ({o.levant_gain / _DEG:.4g}°/s³)  '
@@ -574,6 +641,16 @@ def describe(preset: ControllerPreset) -> str:
             f'    L = factor·jerk bound {d.jerk_bound:.4g} rad/s³ '
             f'({d.jerk_bound / _DEG:.4g}°/s³) = '
             f'{d.levant_gain:.4g} rad/s³;  T·H1·L = {d.levant_step:.3g} rad/s² per step',
+            f'    holds: ks, ksw × {d.hold_scale:.4g}: reaching rate (ks + ksw/ε) = '
+            f'{d.ks + d.ksw / d.epsilon:.3g} → {(d.ks + d.ksw / d.epsilon) * d.hold_scale:.3g} '
+            f'1/s vs ω0 = {d.omega0:.3g} rad/s (a one-count step, '
+            f'{pl.encoder_quantum / _DEG:.3g}°, no longer rings the loop)',
+            f'    PIVF velocity gain θ̇/u at θ* (zero load, r = A2/A1 = '
+            f'{pl.rod_area / pl.cap_area:.3f}): ascending kq/(A1·a)·sqrt((Ps − r·Pt)/(1 + r³)) = '
+            f'{d.velocity_gain_ascending:.4g}, descending kq/(A1·a)·sqrt((r·Ps − Pt)/(1 + r³)) '
+            f'= {d.velocity_gain_descending:.4g} rad/(s·V)',
+            f'    → kv = scale/(θ̇/u) = {d.kv:.4g} V·s/rad ascending, {d.kv_descending:.4g} '
+            f'V·s/rad descending (the paper\'s one kv: {PivfParams.kv:.4g})',
         ]
     lines += [f'  WARNING: {w}' for w in preset.warnings]
     return '\n'.join(lines)

@@ -20,6 +20,18 @@ then saturated to ±u_max. Anti-windup by conditional integration: while u is sa
 integral step is discarded if it would drive u further into the same limit. +u extends the
 cylinder and raises the barrel; a barrel below the reference (e < 0) therefore gives u > 0.
 
+**Holds** (the tuned preset; ``hold_scale`` < 1): once the reference has been at rest
+(ẋd = ẍd = x‴d = 0) for ``hold_delay``, the reaching gains become hold_scale·ks and
+hold_scale·ksw until it moves again. Why: in a hold the 14-bit encoder is not white noise but a
+one-count step (0.022°) whenever the barrel creeps over, or sits on, a count edge; through the
+ESO each step rings as ξ̂2 ≈ 0.5°/s, ξ̂3 ≈ ±20°/s², so s jumps by ~1 rad/s², three times the
+boundary layer ε, and the reaching loop (rate ks + ksw/ε = 80 1/s ≈ 12.7 Hz, twice the ESO's
+ω0 and behind its lag, the 30 Hz pressure filter's and the command delay) rings at ~12 Hz, which
+moves the barrel over the next count: a 2–4 count limit cycle (the tuned preset's 11.7 Hz
+hunting). Scaling the reaching gains down moves the loop well below the ESO's bandwidth; the
+surface (and so the integral action that holds the load) is unchanged. At each switch the
+integral is reset so that the reaching term, and so u, is continuous (bumpless transfer).
+
 Units: k0 [1/s³], k1 [1/s²], k2 [1/s], ks [1/s] are angle-free; ksw [rad/s³], ε [rad/s²],
 φ10 [rad/(s³·V)], φ20 [rad/(s³·Pa)], c_v [1/s²].
 """
@@ -72,6 +84,8 @@ class SmcParams:
         phi20: Nominal leakage coefficient φ20 [rad/(s³·Pa)].
         cv: Velocity compensation c_v (≈ ω_h²) [1/s²]; 0 is paper-faithful.
         u_max: Valve command limit [V].
+        hold_scale: Factor on ks and ksw in holds [1] (1 = no hold mode, the paper's law).
+        hold_delay: Time the reference must have been at rest before the hold gains apply [s].
     """
 
     k0: float = spec(8000.0, '1/s^3', (0.0, 1e9), 'designed: λ³, λ=20', 'Surface ∫e gain')
@@ -90,6 +104,23 @@ class SmcParams:
     )
     cv: float = spec(1084.0, '1/s^2', (0.0, 1e7), 'nominal ω_h²(37.5°)', 'Velocity compensation')
     u_max: float = spec(10.0, 'V', (0.01, 100.0), 'paper', 'Valve command limit')
+    hold_scale: float = spec(1.0, '1', (0.01, 1.0), 'paper (no hold mode)',
+                             'Factor on the reaching gains ks, ksw in holds')
+    hold_delay: float = spec(1.0, 's', (0.0, 600.0), 'designed',
+                             'Rest time of the reference before the hold gains apply')
+
+
+def reaching(s: float, ks: float, ksw: float, epsilon: float) -> float:
+    """The reaching term ks·s + ksw·s/(|s| + ε) [rad/s³] of the control law."""
+    return ks * s + ksw * s / (abs(s) + epsilon)
+
+
+def reaching_inverse(r: float, ks: float, ksw: float, epsilon: float) -> float:
+    """The s [rad/s²] whose reaching term is ``r`` (ks > 0: the term is strictly monotonic)."""
+    a = abs(r)
+    c = ks * epsilon + ksw - a
+    x = 2.0 * a * epsilon / (c + math.sqrt(c * c + 4.0 * ks * a * epsilon)) if a > 0.0 else 0.0
+    return math.copysign(x, r)
 
 
 def is_hurwitz(k0: float, k1: float, k2: float) -> bool:
@@ -154,9 +185,16 @@ class SlidingModeController:
         """Current ∫e dt [rad·s]."""
         return self._integral
 
+    @property
+    def holding(self) -> bool:
+        """Whether the hold gains (``hold_scale``) are in use."""
+        return self._holding
+
     def reset(self) -> None:
-        """Zero the integral."""
+        """Zero the integral and leave the hold mode."""
         self._integral = 0.0
+        self._rest = 0
+        self._holding = False
 
     def retune(self, params: SmcParams) -> None:
         """Use ``params`` from the next :meth:`update` on, keeping the integral.
@@ -167,13 +205,34 @@ class SlidingModeController:
         self.params = params
         self._inv_phi10 = 1.0 / params.phi10
 
+    def _gains(self, holding: bool) -> tuple[float, float]:
+        p = self.params
+        return (p.ks * p.hold_scale, p.ksw * p.hold_scale) if holding else (p.ks, p.ksw)
+
     def _law(
         self, e: float, ed: float, edd: float, integral: float, ff: float
     ) -> tuple[float, float]:
         p = self.params
+        ks, ksw = self._gains(self._holding)
         s = p.k0 * integral + p.k1 * e + p.k2 * ed + edd
-        num = ff - p.k0 * e - p.k1 * ed - p.k2 * edd - p.ks * s - p.ksw * s / (abs(s) + p.epsilon)
+        num = ff - p.k0 * e - p.k1 * ed - p.k2 * edd - ks * s - ksw * s / (abs(s) + p.epsilon)
         return num * self._inv_phi10, s
+
+    def _switch(self, ref: Reference, e: float, ed: float, edd: float) -> None:
+        """Enter or leave the hold mode; keep the reaching term continuous (bumpless)."""
+        p = self.params
+        rest = ref.velocity == 0.0 and ref.acceleration == 0.0 and ref.jerk == 0.0
+        self._rest = self._rest + 1 if rest else 0
+        holding = (p.hold_scale < 1.0 and rest
+                   and self._rest * self.sample_time >= p.hold_delay)
+        if holding == self._holding:
+            return
+        if p.k0 > 0.0 and p.ks > 0.0:
+            s = p.k0 * self._integral + p.k1 * e + p.k2 * ed + edd
+            r = reaching(s, *self._gains(self._holding), p.epsilon)
+            target = reaching_inverse(r, *self._gains(holding), p.epsilon)
+            self._integral += (target - s) / p.k0
+        self._holding = holding
 
     def update(self, ref: Reference, est: Estimate, p1: float, p2: float) -> ControlOutput:
         """Compute the valve command for one sample.
@@ -201,6 +260,7 @@ class SlidingModeController:
             msg = (f'SMC input is not finite (e={e}, ė={ed}, ë={edd}, feedforward={ff}); '
                    'check the reference, the estimate and the pressures')
             raise SignalError(msg)
+        self._switch(ref, e, ed, edd)
         trial = self._integral + self.sample_time * e
         u, s = self._law(e, ed, edd, trial, ff)
         if not (math.isfinite(u) and math.isfinite(s) and math.isfinite(trial)):

@@ -3,8 +3,10 @@
 The controller and observer nodes make these parameters writable (``ros2 param set``, the
 SetParameters services, anything that goes through rclpy's set-parameters callbacks); the
 offline loop takes the same changes from a recorded bag. Everything else stays fixed for the
-run: the valve limit ``u_max``, the stream guard's plausibility limits and timing, the
-observer's start-up ramp, clamps and pressure filter, the sample period.
+run: the valve limit ``u_max``, the SMC's hold mode (``smc.hold_scale``, ``smc.hold_delay``),
+the PIVF's descending feed-forward ``pivf.kv_descending`` (``pivf.kv``, the ascending one, is
+writable), the stream guard's plausibility limits and timing, the observer's start-up ramp,
+clamps and pressure filter, the sample period.
 
 =========================  ===============================================================
 node                       writable during a run

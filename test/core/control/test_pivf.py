@@ -79,3 +79,10 @@ def test_non_finite_measurement_raises_and_bad_sample_time_rejected():
         ctrl.update(ref(), math.nan)
     with pytest.raises(ParameterError, match=r'pivf\.sample_time'):
         PivfController(sample_time=-1.0)
+
+
+def test_velocity_feedforward_uses_the_descending_gain_while_descending():
+    ctrl = PivfController(PivfParams(kv=7.0, kv_descending=20.0), sample_time=T)
+    assert ctrl.update(ref(velocity=0.1), 0.5).u == pytest.approx(0.7)
+    ctrl.reset()
+    assert ctrl.update(ref(velocity=-0.1), 0.5).u == pytest.approx(-2.0)

@@ -1,3 +1,4 @@
+import itertools
 import math
 
 import pytest
@@ -161,3 +162,20 @@ def test_closed_loop_on_an_uncertain_integrator_chain_tracks_the_sine():
     # s ≈ Δ/(1.3·(ks + ksw/ε)) ≈ 0.33 rad/s², which the surface turns into |e| ≈ s·ω/k0
     # ≈ 6.5e-5 rad at ω = π/2. Allow 3× that.
     assert worst < 2e-4
+
+
+def test_hold_mode_switches_without_a_bump_in_the_command():
+    ctrl = SlidingModeController(SmcParams(hold_scale=1.0 / 6.0, hold_delay=0.01),
+                                 sample_time=0.002)
+    rest = Reference(0.5, 0.0, 0.0, 0.0)
+    est = Estimate(0.5 - 1e-4, 0.0, 0.0, 0.0, 0.0, False)
+    outs = []
+    for _ in range(10):
+        outs.append(ctrl.update(rest, est, 1e6, 5e6).u)
+        assert not ctrl.holding or len(outs) >= 5
+    assert ctrl.holding
+    steps = [abs(b - a) for a, b in itertools.pairwise(outs)]
+    assert max(steps) < 1e-3  # the integral's own drift only, no jump at the switch
+    moving = ctrl.update(Reference(0.5, 1e-3, 0.0, 0.0), est, 1e6, 5e6).u
+    assert not ctrl.holding
+    assert abs(moving - outs[-1]) < 0.05  # the feed-forward of 1 mrad/s, no bump

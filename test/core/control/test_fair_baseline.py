@@ -1,0 +1,72 @@
+"""The tuned PIVF (the fair baseline) and the tuned SMC's holds, on the emulator."""
+
+import math
+import warnings
+
+import pytest
+
+from barrel_ros.core.analysis.report import summarize_run
+from barrel_ros.core.control.presets import load_preset
+from barrel_ros.core.loop import RunConfig, nominal_plant, run_closed_loop
+from barrel_ros.core.rig.params import load_rig_parameters
+from barrel_ros.core.rig.plant import RigEmulator
+
+DEG = math.pi / 180.0
+
+
+def emulator_velocity_gain(angle: float, step: float) -> float:
+    """Steady θ̇/u [rad/(s·V)] of the emulator after ``step`` V on its hold command."""
+    rig = RigEmulator(load_rig_parameters(None), seed=0)
+    rig.reset(angle)
+    command = rig.hold_point.command + step
+    velocities = []
+    for k in range(400):
+        rig.step(command)
+        if k > 150:
+            velocities.append(rig.truth().velocity)
+    return sum(velocities) / len(velocities) / step
+
+
+def summary(trajectory: str, controller: str, preset: str, seed: int = 0):
+    r = run_closed_loop(RunConfig(trajectory, controller, preset, seed=seed))
+    return summarize_run(r.time, r.true_angle, r.reference, r.command, trajectory=trajectory,
+                         pressure_b=r.pressure_b)
+
+
+def test_tuned_pivf_feedforward_inverts_the_emulators_velocity_gain_in_each_direction():
+    preset = load_preset('tuned', plant=nominal_plant(load_rig_parameters(None)))
+    theta = preset.design_angle
+    up = emulator_velocity_gain(theta, 2.0)
+    down = emulator_velocity_gain(theta, -2.0)
+    # The zero-load model is 13–16 % fast (seal friction, hose loss): within 20 % each way,
+    # and the direction ratio (the area ratio's doing) within 5 %.
+    assert preset.pivf.kv * up == pytest.approx(1.0, rel=0.2)
+    assert preset.pivf.kv_descending * down == pytest.approx(1.0, rel=0.2)
+    assert preset.pivf.kv_descending / preset.pivf.kv == pytest.approx(up / down, rel=0.05)
+
+
+def test_paper_pivf_keeps_one_feedforward_gain():
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        p = load_preset('paper').pivf
+    assert p.kv == p.kv_descending
+
+
+def test_tuned_pivf_beats_the_paper_pivf_on_the_moving_rows():
+    paper, tuned = summary('ptp', 'pivf', 'paper'), summary('ptp', 'pivf', 'tuned')
+    assert tuned.ascending_max < 0.5 * paper.ascending_max
+    assert tuned.descending_max < paper.descending_max
+    sine_paper, sine_tuned = summary('sine', 'pivf', 'paper'), summary('sine', 'pivf', 'tuned')
+    assert sine_tuned.error_max < sine_paper.error_max
+    assert sine_tuned.error_min > sine_paper.error_min
+
+
+@pytest.mark.parametrize('seed', [0, 4])
+def test_tuned_smc_settles_in_holds_instead_of_hunting(seed):
+    s = summary('ptp', 'smc', 'tuned', seed)
+    # The law without its hold mode cycled 2–4 counts at ~12 Hz: u std 0.55–0.68 V, max |e|
+    # 0.05–0.09° over the last half of the holds.
+    assert s.hold_u_std_after_ascent <= 0.1
+    assert s.hold_u_std_after_descent <= 0.1
+    assert s.steady_max_after_ascent <= 0.03
+    assert s.steady_max_after_descent <= 0.03
