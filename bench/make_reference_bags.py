@@ -2,7 +2,7 @@
 
 One bag per trajectory × controller, ``bags/reference/<trajectory>_<controller>/``, recorded by
 :func:`barrel_ros.bag.offline.record_offline` with the ``tuned`` preset (its PIVF section keeps
-the paper's PIVF gains): PTP over its full default 18 s, the sine and multi-sine over 10 s. The
+the paper's PIVF gains): PTP over its full default 19 s, the sine and multi-sine over 10 s. The
 MCAP chunks are zstd-compressed (about 3×: the sensor noise does not compress), 13 MB in all.
 
 Usage: ``python bench/make_reference_bags.py [--out bags/reference] [--only ptp_smc ...]``;

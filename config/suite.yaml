@@ -107,12 +107,14 @@ trajectory:
       move_time: 3.0
       # Hold at the target [0, 600] s
       dwell: 5.0
-      # Move time back [0.05, 600] s
-      return_time: 3.0
+      # Move time back (3 s is faster than full valve opening descending) [0.05, 600] s
+      return_time: 4.0
       # Hold after the return [0, 600] s
       final_dwell: 5.0
       # Blend-in from rig angle [0, 600] s
       blend_time: 1.5
+      # A move faster than full valve opening: 2 refuse, 1 warn, 0 ignore [0, 2] 1
+      valve_check: 2
     sine:
       # Mean angle [-3.14159, 3.14159] rad
       offset: 0.6283185307179586
@@ -126,6 +128,8 @@ trajectory:
       duration: 20.0
       # Blend-in (one period) [0, 600] s
       blend_time: 4.0
+      # Faster than full valve opening: 2 refuse, 1 warn (paper trajectory), 0 ignore [0, 2] 1
+      valve_check: 1
     multisine:
       # Mean angle [-3.14159, 3.14159] rad
       offset: 0.6283185307179586
@@ -139,6 +143,8 @@ trajectory:
       duration: 20.0
       # Blend-in (one period) [0, 600] s
       blend_time: 4.0
+      # Faster than full valve opening: 2 refuse, 1 warn (paper trajectory), 0 ignore [0, 2] 1
+      valve_check: 1
 
 recorder:
   ros__parameters:

@@ -52,7 +52,12 @@ from barrel_ros.core.control.safety import (
     soft_limit,
 )
 from barrel_ros.core.control.smc import ControlOutput, SlidingModeController
-from barrel_ros.core.control.trajectory import Reference, Trajectory, make_trajectory
+from barrel_ros.core.control.trajectory import (
+    Reference,
+    Trajectory,
+    ValveLimit,
+    make_trajectory,
+)
 from barrel_ros.core.control.tuning import (
     DesignBounds,
     TuningChange,
@@ -100,6 +105,27 @@ def nominal_plant(params: RigParameters) -> NominalPlant:
         pressure_noise_sd=params.sensors.pressure_noise * params.sensors.pressure_range,
         sample_period=params.sensors.sample_period,
     )
+
+
+def valve_limit(params: RigParameters) -> ValveLimit:
+    """The full-valve speeds of the rig described by ``params`` (for the trajectory check).
+
+    The nominal model (:func:`nominal_plant`) at ±``valve.input_limit`` against the friction
+    that resists every move: the seals of both cylinders (the drive and the identical balancing
+    cylinder: preload plus ``friction_pressure`` × Ps each, the chamber pressures of a full-valve
+    move summing to about Ps; ``viscous_friction`` each) and the trunnion's Coulomb torque and
+    viscous friction reflected to the rod at the mid-range moment arm. The balancing residual
+    (±105 N·m, helping one direction and hindering the other) is left out. With the defaults
+    this gives 20.4°/s descending at 36°, what the emulator's open loop reaches at −10 V there
+    (20.4°/s; the zero-load model alone says 29.3°/s).
+    """
+    plant = nominal_plant(params)
+    cyl, load = params.cylinder, params.load
+    arm = plant.moment_arm(0.5 * params.linkage.angle_max)
+    coulomb = (2.0 * (cyl.friction_preload + cyl.friction_pressure * plant.supply_pressure)
+               + load.trunnion_coulomb / arm)
+    viscous = 2.0 * cyl.viscous_friction + load.trunnion_viscous / arm**2
+    return ValveLimit(plant, params.valve.input_limit, coulomb, viscous)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -233,8 +259,14 @@ class ClosedLoop:
             self.preset.make_smc() if config.controller == 'smc' else self.preset.make_pivf())
         start = make_trajectory(config.trajectory, config.trajectory_params)
         self._first = self.rig.reset(start.initial_angle)
-        self.trajectory: Trajectory = make_trajectory(
-            config.trajectory, config.trajectory_params, initial_angle=self._first.angle)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter('always')
+            self.trajectory: Trajectory = make_trajectory(
+                config.trajectory, config.trajectory_params, initial_angle=self._first.angle,
+                valve=valve_limit(self.rig_params))
+        for w in caught:  # recorded, and passed on to the caller
+            self.warnings.append(str(w.message))
+            warnings.warn(w.message, w.category, stacklevel=2)
         duration = config.duration if config.duration is not None else self.trajectory.duration
         self.samples = round(duration / self.rig.sample_period)
         self.guard = guard or GuardParams()

@@ -37,6 +37,7 @@ import dataclasses
 import math
 import sys
 import time
+import warnings
 from typing import Any
 
 from rclpy.duration import Duration
@@ -50,11 +51,12 @@ from barrel_ros.core.control.trajectory import (
     TRAJECTORY_KINDS,
     Trajectory,
     TrajectoryLimits,
+    ValveWarning,
     check_trajectory,
     make_trajectory,
 )
 from barrel_ros.core.errors import ParameterError, TrajectoryError
-from barrel_ros.core.loop import RunConfig
+from barrel_ros.core.loop import RunConfig, valve_limit
 from barrel_ros.nodes import conversions as cv
 from barrel_ros.nodes import wire
 from barrel_ros.nodes.runtime.diagnostics import ERROR, OK, WARN, Diagnostics
@@ -122,7 +124,13 @@ class TrajectoryNode(SuiteNode):
             trajectory_params=self.params, rig_params=c.rig_params_path or None,
             duration=c.duration if c.duration > 0.0 else None, run_id=c.run_id)
         self.config.validate()
-        nominal = make_trajectory(c.trajectory, self.params)  # fails here, at start-up
+        # fails here, at start-up; the moves are checked against the valve here only (the
+        # pieces checked while running are checked for range and speed)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter('always', ValveWarning)
+            nominal = make_trajectory(c.trajectory, self.params, valve=valve_limit(c.rig))
+        for w in caught:
+            self.get_logger().warning(str(w.message))
         duration = c.duration if c.duration > 0.0 else nominal.duration
         self.samples = round(duration / c.sample_period)
         self.ts = c.sample_period

@@ -11,6 +11,7 @@ from barrel_ros.bag.dataset import raw_messages
 from barrel_ros.bag.reader import open_bag
 from barrel_ros.cli import compare
 from barrel_ros.core import contract
+from barrel_ros.core.control.trajectory import make_trajectory
 from barrel_ros.core.loop import RunConfig
 from bench.make_reference_bags import BAGS, make_bag
 
@@ -29,7 +30,8 @@ def test_reference_bag_is_complete_and_configured_as_named(
     config = RunConfig.from_json(bag.series[contract.RUN_CONFIG.name].texts[0])
     assert (config.trajectory, config.controller, config.preset, config.seed) == (
         trajectory, controller, 'tuned', 0)
-    assert len(bag.series[contract.ENCODER.name]) * 0.002 == pytest.approx(duration or 18.0)
+    full = make_trajectory(trajectory).duration  # the PTP's default 19 s
+    assert len(bag.series[contract.ENCODER.name]) * 0.002 == pytest.approx(duration or full)
 
 
 def test_reference_set_is_a_few_megabytes() -> None:

@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from barrel_ros.core.errors import ParameterError
+from barrel_ros.core.control.trajectory import ValveWarning
+from barrel_ros.core.errors import ParameterError, TrajectoryError
 from barrel_ros.core.loop import ClosedLoop, RunConfig, nominal_plant, run_closed_loop
 from barrel_ros.core.rig.params import RigParameters
 
@@ -101,3 +102,14 @@ def test_a_run_config_counts_its_samples_as_the_offline_loop_does() -> None:
     assert RunConfig('sine', duration=3.0).samples(ts) == 1500
     with pytest.raises(ParameterError, match='duration'):
         RunConfig(duration=-1.0).samples(ts)
+
+
+def test_a_run_whose_return_the_valve_cannot_follow_is_refused_before_it_starts() -> None:
+    with pytest.raises(TrajectoryError, match='lengthen return_time'):
+        ClosedLoop(RunConfig('ptp', 'pivf', 'paper', trajectory_params={'return_time': 3.0}))
+
+
+def test_a_run_of_the_papers_multisine_records_the_valve_warning() -> None:
+    with pytest.warns(ValveWarning):
+        loop = ClosedLoop(RunConfig('multisine', 'pivf', 'paper'))
+    assert any('full valve opening gives only' in w for w in loop.warnings)

@@ -22,6 +22,11 @@ r = A2/A1, flow continuity through both lands fixes the chamber pressures and
 so θ̇/u = (ẋ/u)/a(θ). The area ratio makes them differ by sqrt((Ps − r·Pt)/(r·Ps − Pt)), ≈ 2.7
 with the defaults: the rod side, at supply while descending, meters the flow through its small
 annulus, while the cap side discharges through a land with only ~r·Ps across it.
+
+Full valve opening (:meth:`NominalPlant.full_valve_velocity`): against a force F resisting the
+motion (seals, trunnion) the same balance gives ẋ = kq·|u|/A1·sqrt((D − F/A1)/(1 + r³)), with
+D = Ps − r·Pt ascending and r·Ps − Pt descending. F costs F/A1 of the drop D; descending D is
+only ~0.9 MPa, so friction of ~1 kN (F/A1 ≈ 0.5 MPa) takes ~30 % of the full-valve speed.
 """
 
 from __future__ import annotations
@@ -181,6 +186,48 @@ class NominalPlant:
             raise ParameterError('plant.return_pressure', msg)
         stroke_rate = self.valve_flow_gain / self.cap_area * math.sqrt(drop / (1.0 + r**3))
         return stroke_rate / self.moment_arm(theta)
+
+    def full_valve_velocity(self, theta: float, direction: int, u_max: float, *,
+                            coulomb_force: float = 0.0,
+                            viscous_coefficient: float = 0.0) -> float:
+        """Steady |θ̇| [rad/s] at full valve opening ``u_max`` [V] at ``theta`` [rad].
+
+        The velocity balance of the module docstring with a force resisting the motion,
+        F = ``coulomb_force`` + ``viscous_coefficient``·|ẋ| (on the rod), solved for ẋ:
+        ẋ² + β·ẋ − γ = 0 with K = kq·u_max/(A1·sqrt(1 + r³)), β = K²·b/A1, γ = K²·(D − Fc/A1).
+        Without friction it is ``u_max``·:meth:`velocity_gain`.
+
+        Args:
+            theta: Barrel angle [rad].
+            direction: > 0 ascending, < 0 descending.
+            u_max: Valve command at full opening [V] (> 0).
+            coulomb_force: Velocity-independent resisting force on the rod [N] (≥ 0).
+            viscous_coefficient: Resisting force per rod speed [N·s/m] (≥ 0).
+
+        Returns:
+            The speed [rad/s]; 0 if the resisting force takes the whole drop.
+
+        Raises:
+            ParameterError: On a zero ``direction``, a non-positive ``u_max`` or a negative
+                friction term.
+        """
+        if u_max <= 0.0:
+            raise ParameterError('u_max', f'must be positive, got {u_max!r} V')
+        if coulomb_force < 0.0 or viscous_coefficient < 0.0:
+            msg = (f'friction terms must be non-negative, got {coulomb_force!r} N and '
+                   f'{viscous_coefficient!r} N*s/m')
+            raise ParameterError('coulomb_force', msg)
+        free = u_max * self.velocity_gain(theta, direction) * self.moment_arm(theta)
+        r = self.rod_area / self.cap_area
+        ps, pt = self.supply_pressure, self.return_pressure
+        drop = ps - r * pt if direction > 0 else r * ps - pt
+        k2 = free * free / drop  # K² [m²/(s²·Pa)]: free² = K²·D
+        beta = k2 * viscous_coefficient / self.cap_area
+        gamma = k2 * (drop - coulomb_force / self.cap_area)
+        if gamma <= 0.0:
+            return 0.0
+        rate = 0.5 * (math.sqrt(beta * beta + 4.0 * gamma) - beta)
+        return rate / self.moment_arm(theta)
 
     def acceleration_noise_sd(self, theta: float) -> float:
         """Sd of b = a·(A1·P1 − A2·P2)/J [rad/s²] from independent port-pressure noise."""

@@ -8,8 +8,9 @@ continuous), including at the start.
 Kinds (built with :func:`make_trajectory`):
 
 * ``'ptp'`` — point to point: hold at ``start`` for ``settle``, septic move to ``target`` in
-  ``move_time``, hold ``dwell``, septic move back to ``start`` in ``return_time``, hold
-  ``final_dwell``. So a run has ascending move, hold, descending move, hold (for target > start).
+  ``move_time`` (3 s), hold ``dwell``, septic move back to ``start`` in ``return_time`` (4 s:
+  the valve is ~3.6× slower descending), hold ``final_dwell``. So a run has ascending move,
+  hold, descending move, hold (for target > start).
 * ``'sine'`` — the paper's 36° + 6° sin(0.5πt).
 * ``'multisine'`` — the paper's 36° + 6°(sin 0.5πt + cos 0.6πt + sin 0.2πt).
 
@@ -31,22 +32,116 @@ range limits carry over. For t < 0 the reference is θ0 at rest; PTP holds its f
 
 Every trajectory is checked at construction against :class:`TrajectoryLimits` (angle range and
 peak speed, sampled every 1 ms) and refused with :class:`~barrel_ros.core.errors.TrajectoryError`.
+
+**Valve feasibility.** Given a :class:`ValveLimit` (the nominal model's full-valve speed at each
+angle and direction, friction included: :meth:`~barrel_ros.core.control.nominal.NominalPlant.
+full_valve_velocity`), the same scan compares |ẋd| with what full valve opening gives at θd in
+the direction of motion, move by move (a move: a stretch of one sign of ẋd). A move that demands
+more is one the valve cannot follow: its error is then a saturation event set by the move time,
+not by the controller. Each kind's ``valve_check`` says what happens: 2 refuses (a
+:class:`~barrel_ros.core.errors.TrajectoryError` naming the move, the demanded and the available
+speed and the fix), 1 warns (:class:`ValveWarning`) and runs, 0 does not check. PTP refuses by
+default (its move times are ours to choose; the fix is a longer move); the sines warn (they are
+the paper's experiments, to be reproduced as given: the paper's multi-sine demands 23.7°/s
+descending at 38.4°, above the 20.4°/s the emulator's valve gives there).
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Protocol
 
 from barrel_ros.core.config import build_section, spec, vector_spec
+from barrel_ros.core.control.nominal import NominalPlant
 from barrel_ros.core.errors import ParameterError, TrajectoryError
 
 _DEG = math.pi / 180.0
 
 #: Step of the construction-time feasibility scan [s].
 CHECK_STEP = 0.001
+
+#: ``valve_check`` values: no check, warn (:class:`ValveWarning`) and run, refuse.
+VALVE_OFF, VALVE_WARN, VALVE_REFUSE = 0, 1, 2
+
+#: Speeds below this are rest, not a move [rad/s] (1e-6 °/s).
+_REST_SPEED = 1e-6 * _DEG
+
+
+class ValveWarning(UserWarning):
+    """A trajectory demands more speed than full valve opening gives (``valve_check`` = 1)."""
+
+
+@dataclass(frozen=True)
+class ValveLimit:
+    """The speed full valve opening gives, by angle and direction, from the nominal model.
+
+    Built for a rig by :func:`barrel_ros.core.loop.valve_limit`.
+
+    Attributes:
+        plant: The nominal model (areas, valve gain, supply and return pressure, linkage).
+        u_max: Valve command at full opening [V].
+        coulomb_force: Velocity-independent force resisting a move, on the rod [N].
+        viscous_coefficient: Resisting force per rod speed [N·s/m].
+    """
+
+    plant: NominalPlant
+    u_max: float
+    coulomb_force: float = 0.0
+    viscous_coefficient: float = 0.0
+
+    def available(self, theta: float, direction: int) -> float:
+        """Full-valve |θ̇| [rad/s] at ``theta`` [rad] moving up (``direction`` > 0) or down."""
+        return self.plant.full_valve_velocity(
+            theta, direction, self.u_max, coulomb_force=self.coulomb_force,
+            viscous_coefficient=self.viscous_coefficient)
+
+
+@dataclass(frozen=True)
+class MoveDemand:
+    """The most demanding instant of one move against the valve.
+
+    Attributes:
+        move: What the move is (``'ascent'``, ``'return'``, ``'blend-in'``, or a stretch of a
+            sine named by its direction and start).
+        parameter: The parameter that sets the move's speed (``'move_time'`` …) or ``''``.
+        span: That parameter's value [s] (0 when there is none).
+        time: Instant of the largest demand/available ratio [s].
+        angle: θd there [rad].
+        demanded: |ẋd| there [rad/s].
+        available: Full-valve speed there [rad/s].
+        direction: +1 ascending, −1 descending.
+    """
+
+    move: str
+    parameter: str
+    span: float
+    time: float
+    angle: float
+    demanded: float
+    available: float
+    direction: int
+
+    @property
+    def ratio(self) -> float:
+        """Demanded over available speed (> 1: the valve cannot follow)."""
+        return self.demanded / self.available if self.available > 0.0 else math.inf
+
+    def message(self, name: str) -> str:
+        """What is wrong and the fix, for an error or a warning about trajectory ``name``."""
+        way = 'ascending' if self.direction > 0 else 'descending'
+        text = (f'{name}: the {self.move} demands {self.demanded / _DEG:.2f}°/s {way} at '
+                f'{self.angle / _DEG:.2f}° (t={self.time:.3f} s), but full valve opening gives '
+                f'only {self.available / _DEG:.2f}°/s there (nominal model with friction): '
+                'the valve cannot follow it and the error would be a saturation event')
+        if self.parameter and self.span > 0.0:
+            if self.parameter == 'blend_time':
+                return text + f'; lengthen {self.parameter} (now {self.span:g} s)'
+            return text + (f'; lengthen {self.parameter} from {self.span:g} s to at least '
+                           f'{self.span * self.ratio:.2f} s')
+        return text + '; reduce the amplitude or the frequency'
 
 
 @dataclass(frozen=True, slots=True)
@@ -119,6 +214,9 @@ class PtpParams:
         return_time: Duration of the move target → start [s].
         final_dwell: Hold at ``start`` after the return [s].
         blend_time: Blend-in time from the rig's initial angle [s].
+        valve_check: A move faster than full valve opening (:class:`ValveLimit`): 2 refuses
+            (the default: the move times are a choice, the fix is a longer move), 1 warns and
+            runs (a study of saturated moves), 0 ignores it.
     """
 
     start: float = spec(20 * _DEG, 'rad', (-math.pi, math.pi), 'plant_model.md §6', 'Start angle')
@@ -126,9 +224,15 @@ class PtpParams:
     settle: float = spec(2.0, 's', (0.0, 600.0), 'designed', 'Hold before the first move')
     move_time: float = spec(3.0, 's', (0.05, 600.0), 'plant_model.md §6', 'Move time out')
     dwell: float = spec(5.0, 's', (0.0, 600.0), 'designed', 'Hold at the target')
-    return_time: float = spec(3.0, 's', (0.05, 600.0), 'plant_model.md §6', 'Move time back')
+    return_time: float = spec(4.0, 's', (0.05, 600.0), 'designed',
+                              'Move time back (3 s, plant_model.md §6, is faster than full valve '
+                              'opening descending: 21.9°/s demanded, 20.4°/s there; 4 s leaves '
+                              '20 % for the balancing residual and the controller)')
     final_dwell: float = spec(5.0, 's', (0.0, 600.0), 'designed', 'Hold after the return')
     blend_time: float = spec(1.5, 's', (0.0, 600.0), 'designed', 'Blend-in from rig angle')
+    valve_check: int = spec(VALVE_REFUSE, '1', (0, 2), 'designed',
+                            'A move faster than full valve opening: 2 refuse, 1 warn, 0 ignore',
+                            integer=True)
 
 
 @dataclass(frozen=True)
@@ -142,6 +246,8 @@ class SineParams:
         phase: Phase [rad].
         duration: Run length [s].
         blend_time: Blend-in time from the rig's initial angle [s].
+        valve_check: Faster than full valve opening: 1 warns (the default: the paper's
+            experiment, reproduced as given), 2 refuses, 0 ignores.
     """
 
     offset: float = spec(36 * _DEG, 'rad', (-math.pi, math.pi), 'paper', 'Mean angle')
@@ -150,6 +256,9 @@ class SineParams:
     phase: float = spec(0.0, 'rad', (-2 * math.pi, 2 * math.pi), 'paper', 'Phase')
     duration: float = spec(20.0, 's', (0.01, 3600.0), 'paper', 'Run length')
     blend_time: float = spec(4.0, 's', (0.0, 600.0), 'designed', 'Blend-in (one period)')
+    valve_check: int = spec(VALVE_WARN, '1', (0, 2), 'designed',
+                            'Faster than full valve opening: 2 refuse, 1 warn (paper trajectory), '
+                            '0 ignore', integer=True)
 
 
 @dataclass(frozen=True)
@@ -165,6 +274,9 @@ class MultiSineParams:
         phases: Phase of each component [rad].
         duration: Run length [s].
         blend_time: Blend-in time from the rig's initial angle [s].
+        valve_check: Faster than full valve opening: 1 warns (the default: the paper's
+            experiment, which demands 23.7°/s descending where the emulator's valve gives
+            20.4°/s), 2 refuses, 0 ignores.
     """
 
     offset: float = spec(36 * _DEG, 'rad', (-math.pi, math.pi), 'paper', 'Mean angle')
@@ -180,6 +292,9 @@ class MultiSineParams:
     )
     duration: float = spec(20.0, 's', (0.01, 3600.0), 'paper', 'Run length')
     blend_time: float = spec(4.0, 's', (0.0, 600.0), 'designed', 'Blend-in (one period)')
+    valve_check: int = spec(VALVE_WARN, '1', (0, 2), 'designed',
+                            'Faster than full valve opening: 2 refuse, 1 warn (paper trajectory), '
+                            '0 ignore', integer=True)
 
     def validate(self, prefix: str = 'multisine') -> None:
         """Raise :class:`ParameterError` unless the three component lists have equal length."""
@@ -215,9 +330,12 @@ def septic(tau: float) -> tuple[float, float, float, float]:
 class _Blended:
     """Base class: applies the septic blend-in from the initial angle to a nominal f(t)."""
 
-    def __init__(self, *, initial_angle: float, blend_time: float) -> None:
+    def __init__(self, *, initial_angle: float, blend_time: float,
+                 valve_check: int = VALVE_WARN) -> None:
         self._theta0 = initial_angle
         self._blend = blend_time
+        #: What the valve feasibility check does (:data:`VALVE_OFF`, ``_WARN``, ``_REFUSE``).
+        self.valve_check = valve_check
 
     @property
     def initial_angle(self) -> float:
@@ -226,6 +344,12 @@ class _Blended:
 
     def _nominal(self, t: float) -> Reference:
         raise NotImplementedError
+
+    def move_at(self, t: float) -> tuple[str, str, float]:
+        """(name, parameter setting its speed, that parameter [s]) of the move at ``t`` [s]."""
+        if t < self._blend:
+            return 'blend-in', 'blend_time', self._blend
+        return 'move', '', 0.0
 
     def sample(self, t: float) -> Reference:
         """Reference at time ``t`` [s]; see the module docstring for t < 0 and the blend."""
@@ -258,6 +382,7 @@ class PointToPoint(_Blended):
         initial_angle: float | None = None,
         limits: TrajectoryLimits | None = None,
         check: bool = True,
+        valve: ValveLimit | None = None,
     ) -> None:
         """Build and (unless ``check`` is false) check the trajectory.
 
@@ -267,12 +392,15 @@ class PointToPoint(_Blended):
             limits: Feasibility limits; ``None`` means the defaults.
             check: Scan the whole trajectory against ``limits`` (false: the caller does,
                 with :func:`check_trajectory`).
+            valve: Full-valve speeds to check the moves against (``None``: not checked).
 
         Raises:
-            TrajectoryError: If an angle or the peak speed is outside ``limits``.
+            TrajectoryError: If an angle or the peak speed is outside ``limits``, or a move is
+                faster than the valve allows and ``params.valve_check`` is 2.
         """
         theta0 = params.start if initial_angle is None else initial_angle
-        super().__init__(initial_angle=theta0, blend_time=params.blend_time)
+        super().__init__(initial_angle=theta0, blend_time=params.blend_time,
+                         valve_check=params.valve_check)
         self.params = params
         p = params
         self._t1 = p.settle
@@ -281,12 +409,21 @@ class PointToPoint(_Blended):
         self._t4 = self._t3 + p.return_time
         self._duration = self._t4 + p.final_dwell
         if check:
-            check_trajectory(self, limits or TrajectoryLimits(), 'ptp')
+            check_trajectory(self, limits or TrajectoryLimits(), 'ptp', valve=valve)
 
     @property
     def duration(self) -> float:
         """Total run length [s]: settle + move + dwell + return + final dwell."""
         return self._duration
+
+    def move_at(self, t: float) -> tuple[str, str, float]:
+        """(name, parameter setting its speed, that parameter [s]) of the move at ``t`` [s]."""
+        p = self.params
+        if t < self._blend:
+            return 'blend-in', 'blend_time', p.blend_time
+        if t <= self._t2:
+            return 'ascent' if p.target >= p.start else 'descent', 'move_time', p.move_time
+        return 'return', 'return_time', p.return_time
 
     def _nominal(self, t: float) -> Reference:
         p = self.params
@@ -319,6 +456,8 @@ class SumOfSines(_Blended):
         limits: TrajectoryLimits | None = None,
         name: str = 'sine',
         check: bool = True,
+        valve: ValveLimit | None = None,
+        valve_check: int = VALVE_WARN,
     ) -> None:
         """Build and (unless ``check`` is false) check the trajectory.
 
@@ -332,22 +471,31 @@ class SumOfSines(_Blended):
             name: Key used in error messages.
             check: Scan the whole trajectory against ``limits`` (false: the caller does,
                 with :func:`check_trajectory`).
+            valve: Full-valve speeds to check the motion against (``None``: not checked).
+            valve_check: What a stretch faster than the valve does (:data:`VALVE_WARN` …).
 
         Raises:
-            TrajectoryError: If an angle or the peak speed is outside ``limits``.
+            TrajectoryError: If an angle or the peak speed is outside ``limits``, or a stretch
+                is faster than the valve allows and ``valve_check`` is 2.
         """
         self._offset = offset
         self._components = components
         self._duration = duration
         theta0 = self._nominal(0.0).position if initial_angle is None else initial_angle
-        super().__init__(initial_angle=theta0, blend_time=blend_time)
+        super().__init__(initial_angle=theta0, blend_time=blend_time, valve_check=valve_check)
         if check:
-            check_trajectory(self, limits or TrajectoryLimits(), name)
+            check_trajectory(self, limits or TrajectoryLimits(), name, valve=valve)
 
     @property
     def duration(self) -> float:
         """Run length [s]."""
         return self._duration
+
+    def move_at(self, t: float) -> tuple[str, str, float]:
+        """(name, parameter setting its speed, that parameter [s]) of the motion at ``t`` [s]."""
+        if t < self._blend:
+            return 'blend-in', 'blend_time', self._blend
+        return 'stretch', '', 0.0
 
     def _nominal(self, t: float) -> Reference:
         x, v, a, j = self._offset, 0.0, 0.0, 0.0
@@ -361,8 +509,85 @@ class SumOfSines(_Blended):
         return Reference(x, v, a, j)
 
 
+class _MoveScan:
+    """Collects the most demanding instant of each move (one sign of ẋd) during a scan."""
+
+    def __init__(self, traj: Trajectory, valve: ValveLimit) -> None:
+        self.traj = traj
+        self.valve = valve
+        self.moves: list[MoveDemand] = []
+        self._sign = 0
+        self._start = 0.0
+        self._worst: tuple[float, float, Reference, float] | None = None
+
+    def add(self, t: float, ref: Reference) -> None:
+        """Take the reference at ``t`` [s]."""
+        v = ref.velocity
+        sign = 0 if abs(v) <= _REST_SPEED else (1 if v > 0.0 else -1)
+        if sign != self._sign:
+            self.close()
+            self._sign, self._start = sign, t
+        if sign == 0:
+            return
+        available = self.valve.available(ref.position, sign)
+        ratio = abs(v) / available if available > 0.0 else math.inf
+        if self._worst is None or ratio > self._worst[0]:
+            self._worst = (ratio, t, ref, available)
+
+    def close(self) -> None:
+        """End the current move (at a change of direction or the end of the scan)."""
+        if self._worst is not None:
+            _, t, ref, available = self._worst
+            move, parameter, span = _move_name(self.traj, t)
+            if not parameter:
+                way = 'rising' if self._sign > 0 else 'falling'
+                move = f'{way} {move} from t={self._start:.3f} s'
+            self.moves.append(MoveDemand(move, parameter, span, t, ref.position,
+                                         abs(ref.velocity), available, self._sign))
+        self._worst = None
+
+    def verdict(self, name: str) -> None:
+        """Refuse or warn about the moves the valve cannot follow (per ``valve_check``)."""
+        self.close()
+        bad = [m for m in self.moves if m.ratio > 1.0]
+        if not bad:
+            return
+        worst = max(bad, key=lambda m: m.ratio)
+        text = worst.message(name)
+        if len(bad) > 1:
+            text += f' ({len(bad)} moves exceed it; this is the worst)'
+        if getattr(self.traj, 'valve_check', VALVE_WARN) >= VALVE_REFUSE:
+            raise TrajectoryError(text + '; or set valve_check: 1 to run it anyway, warned')
+        warnings.warn(text, ValveWarning, stacklevel=3)
+
+
+def _move_name(traj: Trajectory, t: float) -> tuple[str, str, float]:
+    move_at = getattr(traj, 'move_at', None)
+    if move_at is None:
+        return 'move', '', 0.0
+    name, parameter, span = move_at(t)
+    return str(name), str(parameter), float(span)
+
+
+def valve_demands(traj: Trajectory, valve: ValveLimit, *, step: float = CHECK_STEP
+                  ) -> list[MoveDemand]:
+    """The most demanding instant of every move of ``traj`` against ``valve``, in time order.
+
+    A move is a stretch of one sign of ẋd; the most demanding instant is that of the largest
+    |ẋd| / full-valve speed at θd (``ratio`` > 1: the valve cannot follow it).
+    """
+    scan = _MoveScan(traj, valve)
+    n = max(1, math.ceil(traj.duration / step))
+    for i in range(n + 1):
+        t = i * traj.duration / n
+        scan.add(t, traj.sample(t))
+    scan.close()
+    return scan.moves
+
+
 def check_trajectory(traj: Trajectory, limits: TrajectoryLimits, name: str, *,
-                     start: float = 0.0, stop: float | None = None) -> None:
+                     start: float = 0.0, stop: float | None = None,
+                     valve: ValveLimit | None = None) -> None:
     """Scan ``traj`` every :data:`CHECK_STEP` over [start, stop] against ``limits``.
 
     The same grid whatever the span (``t = i·duration/n``), so checking a trajectory in pieces
@@ -374,9 +599,13 @@ def check_trajectory(traj: Trajectory, limits: TrajectoryLimits, name: str, *,
         name: Key used in error messages.
         start: First instant to check [s].
         stop: Last instant to check [s] (``None``: the end).
+        valve: Full-valve speeds to check each move against (``None``: not checked); what an
+            infeasible move does is the trajectory's ``valve_check`` (refuse, warn or nothing).
 
     Raises:
-        TrajectoryError: Naming ``name``, the offending value in degrees and the limit.
+        TrajectoryError: Naming ``name``, the offending value in degrees and the limit (for a
+            move the valve cannot follow: the move, the demanded and the available speed and
+            the longer move time that fits).
     """
     lo, hi = limits.min_angle, limits.max_angle
     theta0 = traj.initial_angle
@@ -389,9 +618,14 @@ def check_trajectory(traj: Trajectory, limits: TrajectoryLimits, name: str, *,
     step = traj.duration / n
     first = max(0, math.ceil(start / step - 1e-9))
     last = n if stop is None else min(n, math.floor(stop / step + 1e-9))
+    scan = None
+    if valve is not None and getattr(traj, 'valve_check', VALVE_WARN) > VALVE_OFF:
+        scan = _MoveScan(traj, valve)
     for i in range(first, last + 1):
         t = i * traj.duration / n
         ref = traj.sample(t)
+        if scan is not None:
+            scan.add(t, ref)
         if not lo <= ref.position <= hi:
             msg = (f'{name}: reference reaches {ref.position / _DEG:.3f}° at t={t:.3f} s, '
                    f'outside the rig range [{lo / _DEG:g}, {hi / _DEG:g}]°; change the '
@@ -404,6 +638,8 @@ def check_trajectory(traj: Trajectory, limits: TrajectoryLimits, name: str, *,
                f'exceeds max_speed {limits.max_speed / _DEG:g}°/s; lengthen the move or '
                'blend time, or reduce the amplitude')
         raise TrajectoryError(msg)
+    if scan is not None:
+        scan.verdict(name)
 
 
 def peak_values(traj: Trajectory, *, step: float = CHECK_STEP) -> Reference:
@@ -440,6 +676,7 @@ def make_trajectory(
     initial_angle: float | None = None,
     limits: TrajectoryLimits | Mapping[str, object] | None = None,
     check: bool = True,
+    valve: ValveLimit | None = None,
 ) -> PointToPoint | SumOfSines:
     """Build a trajectory of ``kind`` ('ptp', 'sine' or 'multisine').
 
@@ -452,6 +689,9 @@ def make_trajectory(
         limits: Feasibility limits (dataclass or mapping); ``None`` for the defaults.
         check: Scan the whole trajectory against the limits now (false: the caller checks it,
             in pieces, with :func:`check_trajectory` before using each piece).
+        valve: Full-valve speeds to check the moves against (``None``: not checked; a run's
+            is :func:`barrel_ros.core.loop.valve_limit` of its rig); the kind's
+            ``valve_check`` says whether an infeasible move is refused or warned about.
 
     Returns:
         The trajectory.
@@ -477,16 +717,19 @@ def make_trajectory(
         msg = f'{kind}: expected {cls.__name__} or a mapping, got {type(params).__name__}'
         raise TrajectoryError(msg)
     if isinstance(built, PtpParams):
-        return PointToPoint(built, initial_angle=initial_angle, limits=lim, check=check)
+        return PointToPoint(built, initial_angle=initial_angle, limits=lim, check=check,
+                            valve=valve)
     if isinstance(built, SineParams):
         return SumOfSines(
             built.offset, ((built.amplitude, built.omega, built.phase),),
             duration=built.duration, blend_time=built.blend_time,
-            initial_angle=initial_angle, limits=lim, name=kind, check=check,
+            initial_angle=initial_angle, limits=lim, name=kind, check=check, valve=valve,
+            valve_check=built.valve_check,
         )
     assert isinstance(built, MultiSineParams)
     comps = tuple(zip(built.amplitudes, built.omegas, built.phases, strict=True))
     return SumOfSines(
         built.offset, comps, duration=built.duration, blend_time=built.blend_time,
-        initial_angle=initial_angle, limits=lim, name=kind, check=check,
+        initial_angle=initial_angle, limits=lim, name=kind, check=check, valve=valve,
+        valve_check=built.valve_check,
     )

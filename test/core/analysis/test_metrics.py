@@ -85,7 +85,8 @@ def test_chatter_fraction_of_a_two_tone_signal():
 
 
 def _ptp_run():
-    traj = make_trajectory('ptp')  # hold 2 s, up 3 s, hold 5 s, down 3 s, hold 5 s
+    # hold 2 s, up 3 s, hold 5 s, down 3 s, hold 5 s (symmetric moves; no valve check here)
+    traj = make_trajectory('ptp', {'return_time': 3.0})
     t = np.arange(0.0, traj.duration, T)
     refs = [traj.sample(x) for x in t]
     xd = np.array([r.position for r in refs])

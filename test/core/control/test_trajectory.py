@@ -1,4 +1,5 @@
 import math
+import warnings
 
 import pytest
 
@@ -12,6 +13,8 @@ from barrel_ros.core.control.trajectory import (
     septic,
 )
 from barrel_ros.core.errors import ParameterError, TrajectoryError
+from barrel_ros.core.loop import valve_limit
+from barrel_ros.core.rig.params import RigParameters
 
 DEG = math.pi / 180.0
 
@@ -220,3 +223,66 @@ def test_an_unchecked_infeasible_trajectory_fails_in_the_piece_that_leaves_the_r
     tr.check_trajectory(traj, limits, 'sine', stop=0.042)
     with pytest.raises(TrajectoryError, match='outside the rig range'):
         tr.check_trajectory(traj, limits, 'sine', start=0.042)
+
+
+# --- valve feasibility ----------------------------------------------------------------------
+
+@pytest.fixture(scope='module')
+def valve() -> tr.ValveLimit:
+    return valve_limit(RigParameters())
+
+
+def test_a_return_faster_than_full_valve_opening_is_refused_naming_the_move_and_the_fix(valve):
+    with pytest.raises(TrajectoryError) as err:
+        make_trajectory('ptp', {'return_time': 3.0}, valve=valve)
+    text = str(err.value)
+    assert 'the return demands 21.87°/s descending' in text
+    assert 'full valve opening gives only 20.' in text
+    assert 'lengthen return_time from 3 s to at least 3.2' in text
+
+
+def test_the_move_time_the_refusal_names_is_one_the_valve_can_follow(valve):
+    with pytest.raises(TrajectoryError) as err:
+        make_trajectory('ptp', {'return_time': 2.5}, valve=valve)
+    needed = float(str(err.value).split('to at least ')[1].split(' s')[0])
+    make_trajectory('ptp', {'return_time': needed + 0.01}, valve=valve)  # no error
+    with pytest.raises(TrajectoryError):
+        make_trajectory('ptp', {'return_time': needed - 0.05}, valve=valve)
+
+
+def test_valve_check_1_warns_and_builds_and_0_ignores(valve):
+    with pytest.warns(tr.ValveWarning, match='the return demands'):
+        traj = make_trajectory('ptp', {'return_time': 3.0, 'valve_check': 1}, valve=valve)
+    assert traj.duration == pytest.approx(18.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        make_trajectory('ptp', {'return_time': 3.0, 'valve_check': 0}, valve=valve)
+
+
+def test_default_ptp_is_one_the_valve_can_follow_with_headroom(valve):
+    moves = tr.valve_demands(make_trajectory('ptp'), valve)
+    assert [m.move for m in moves] == ['ascent', 'return']
+    assert max(m.ratio for m in moves) < 0.85
+
+
+def test_the_papers_multisine_is_warned_about_not_refused(valve):
+    with pytest.warns(tr.ValveWarning, match=r'multisine: the falling stretch .* descending'):
+        make_trajectory('multisine', valve=valve)
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        make_trajectory('sine', valve=valve)  # 9.4°/s: well within the valve
+
+
+def test_descending_is_the_valves_slow_direction(valve):
+    moves = tr.valve_demands(make_trajectory('ptp', {'return_time': 3.0, 'valve_check': 1}),
+                             valve)
+    ascent, ret = moves
+    # same profile, same peak speed both ways; the valve gives ~3.6x less speed descending
+    assert ascent.demanded == pytest.approx(ret.demanded)
+    assert ascent.available > 3.0 * ret.available
+    assert ascent.ratio < 0.35
+    assert ret.ratio > 1.0
+
+
+def test_a_trajectory_checked_without_a_valve_is_not_valve_checked():
+    make_trajectory('ptp', {'return_time': 2.5})  # faster than the valve, but no valve given
