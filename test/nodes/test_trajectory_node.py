@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import subprocess
+import time
 from pathlib import Path
 
 from .conftest import PYTHON, Processes
@@ -103,3 +104,28 @@ def test_an_infeasible_start_stops_before_any_unchecked_reference_goes_out(
     assert refs, 'the checked first burst should have been published'
     first = refs[0][0]
     assert max(r[0] for r in refs) <= first + 20, 'a reference past the checked part went out'
+
+
+def test_a_return_the_valve_cannot_follow_is_refused_at_start_up_with_the_fix(
+        procs: Processes) -> None:
+    traj = procs.node('trajectory', 'trajectory:=ptp', 'ptp.return_time:=3.0')
+    code = traj.wait(timeout=60)
+    log = procs.output('trajectory')
+    assert code == 2, log
+    assert 'the return demands 21.87°/s descending' in log, log
+    assert 'lengthen return_time from 3 s to at least 3.2' in log, log
+
+
+def test_the_papers_multisine_starts_with_a_valve_warning_in_its_log(
+        procs: Processes) -> None:
+    traj = procs.node('trajectory', 'trajectory:=multisine')
+    deadline = time.monotonic() + 60.0
+    while 'run config published' not in procs.output('trajectory'):
+        assert traj.poll() is None, procs.output('trajectory')
+        assert time.monotonic() < deadline, procs.output('trajectory')
+        time.sleep(0.2)
+    log = procs.output('trajectory')
+    assert 'multisine: the falling stretch' in log, log
+    assert 'full valve opening gives only 20.' in log, log
+    traj.terminate()
+    traj.wait(timeout=30)
