@@ -102,7 +102,7 @@ def rows_table(title_col: str, figs: dict[str, Figures], paper: str, steady: str
         for i, n in enumerate(names):
             v = figs[n].row(row.key, steady, sine)
             cells.append(f'{fmt(v)} | {error_pct(v, ref)}' if i == 0 else fmt(v))
-        lines.append(f'| {row.title} | {fmt(ref)} | ' + ' | '.join(cells) + ' |')
+        lines.append(f'| {cell(row.title)} | {fmt(ref)} | ' + ' | '.join(cells) + ' |')
     del title_col
     return lines
 
@@ -124,7 +124,7 @@ def readings_table(figs: dict[str, Figures], paper: str) -> list[str]:
         row = next(r for r in PAPER_ROWS if r.key == key)
         ref = row.pivf if paper == 'pivf' else row.smc
         values = [figs[n].row(key, steady, sine) for n in names]
-        lines.append(f'| {title} | {fmt(ref)} | ' + ' | '.join(
+        lines.append(f'| {cell(title)} | {fmt(ref)} | ' + ' | '.join(
             f'{fmt(v)} ({error_pct(v, ref)})' for v in values) + ' |')
     return lines
 
@@ -141,13 +141,42 @@ def seeds_table(by_seed: dict[str, tuple[float, float, float]], steady: str,
         elif field.startswith('sine_'):
             field = f'{field}_{sine}'
         med, lo, hi = by_seed[field]
-        lines.append(f'| {row.title} | {fmt(row.smc)} | {fmt(med)} | {fmt(lo)} … {fmt(hi)} | '
+        lines.append(f'| {cell(row.title)} | {fmt(row.smc)} | {fmt(med)} | {fmt(lo)} … {fmt(hi)} | '
                      f'{error_pct(med, row.smc)} |')
     return lines
 
 
-def markdown(doc: dict[str, Any], result: CalibrationResult | None) -> str:
-    """The report."""
+def cell(text: str) -> str:
+    """``text`` made safe for a Markdown table cell (``|`` escaped)."""
+    return text.replace('|', '\\|')
+
+
+def summary_lines(doc: dict[str, Any], figs: dict[str, Figures], steady: str,
+                  sine: str) -> list[str]:
+    """What the tables say, computed from them: the fit's worst row, the prediction's ratios."""
+    fit = [(abs(figs['pivf_fitted'].row(r.key, steady, sine) - r.pivf) / abs(r.pivf), r.title)
+           for r in PAPER_ROWS]
+    worst = max(fit)
+    seeds = doc['smc_tuned_fitted_seeds']
+    moving = [(r.title, r.smc, seeds[f'{r.key}_{sine}' if r.key.startswith('sine_') else r.key][0])
+              for r in PAPER_ROWS if not r.key.startswith('steady_')]
+    ratios = ', '.join(f'{cell(t)} {abs(p) / abs(m):.1f}×' for t, p, m in moving)
+    ratio = figs['pivf_fitted'].valve_ratio
+    return [
+        '**Summary.** The fitted emulator reproduces the paper\'s PIVF rows within '
+        f'{100 * worst[0]:.0f} % (worst: {cell(worst[1])}; the others within '
+        f'{100 * sorted(fit)[-2][0]:.0f} %). The held-out SMC rows are not predicted on the '
+        f'moving rows: the paper\'s SMC errors are larger than the fitted emulator\'s tuned '
+        f'SMC by {ratios} (median over seeds); the holds are (both at the encoder\'s '
+        '0.022° count). The fitted PTP return demands '
+        f'{ratio:.2f}× the full-valve speed: the paper\'s descending rows are best explained '
+        'by a move at the edge of valve saturation, where the descending figures depend '
+        'steeply on the return time (the sweep below).',
+    ]
+
+
+def markdown(doc: dict[str, Any]) -> str:
+    """The report, from the JSON document alone."""
     steady, sine = doc['steady'], doc['sine']
     figs = {k: Figures(**v) for k, v in doc['figures'].items()}
     cal = doc['calibration']
@@ -178,6 +207,7 @@ def markdown(doc: dict[str, Any], result: CalibrationResult | None) -> str:
         bound = ' (at bound)' if p.name in cal['active'] else ''
         lines.append(f'| `{p.name}` [{unit}] | {v0 * scale:.4g} | **{v * scale:.4g}**{bound} | '
                      f'{lo * scale:g} … {hi * scale:g} | {p.reason} |')
+    lines += ['', *summary_lines(doc, figs, steady, sine)]
     lines += [
         '',
         f'Cost ½Σ ln²(emulator/paper): {cal["start_cost"]:.4f} at the defaults → '
@@ -217,7 +247,7 @@ def markdown(doc: dict[str, Any], result: CalibrationResult | None) -> str:
         '',
         '## The issue\'s figures, before (default emulator) and after (fitted)',
         '',
-        'Descending max |e| against the return time (other PTP parameters as in each '
+        'Descending max \\|e\\| against the return time (other PTP parameters as in each '
         'emulator\'s profile; valve ratio = peak demanded / full-valve speed, > 1 saturates):',
         '',
         '| return time [s] | valve ratio, default | PIVF, default | SMC, default | '
@@ -235,7 +265,7 @@ def markdown(doc: dict[str, Any], result: CalibrationResult | None) -> str:
     sd, sf = figs['smc_tuned_default'], figs['smc_tuned_fitted']
     lines += [
         '',
-        'Ascending max |e|, SMC vs PIVF (paper: 0.63° vs 0.65°, "almost the same"):',
+        'Ascending max \\|e\\|, SMC vs PIVF (paper: 0.63° vs 0.65°, "almost the same"):',
         '',
         '| emulator | PIVF (`paper`) | SMC (`tuned`) | PIVF / SMC |',
         '|---|---|---|---|',
@@ -246,14 +276,17 @@ def markdown(doc: dict[str, Any], result: CalibrationResult | None) -> str:
         f'{pf.ptp_ascending_max / sf.ptp_ascending_max:.1f} |',
         '',
     ]
-    if result is not None:
-        lines += ['## Fit history (every 10th evaluation)', '',
+    history = doc['calibration'].get('history', [])
+    if history:
+        lines += ['## Fit history (every 5th evaluation, and the best)', '',
                   '| # | cost | ' + ' | '.join(f'`{p.name}`' for p in PARAMETERS) + ' |',
                   '|---|---|' + '---|' * len(PARAMETERS)]
-        for i, e in enumerate(result.evaluations):
-            if i % 10 == 0 or i == len(result.evaluations) - 1:
-                lines.append(f'| {i} | {e.cost:.4f} | ' + ' | '.join(
-                    f'{e.values[p.name] * (1e-6 if p.unit == "Pa" else 1):.4g}'
+        best = min(range(len(history)), key=lambda i: history[i]['cost'])
+        for i, e in enumerate(history):
+            if i % 5 == 0 or i in (best, len(history) - 1):
+                mark = ' (best)' if i == best else ''
+                lines.append(f'| {i}{mark} | {e["cost"]:.4f} | ' + ' | '.join(
+                    f'{e["values"][p.name] * (1e-6 if p.unit == "Pa" else 1):.4g}'
                     for p in PARAMETERS) + ' |')
     return '\n'.join(lines) + '\n'
 
@@ -266,27 +299,32 @@ def main() -> None:
     parser.add_argument('--max-iterations', type=int, default=15)
     parser.add_argument('--seeds', type=int, nargs='+', default=[0, 1, 2, 3, 4])
     parser.add_argument('--values', type=Path, help='JSON of a previous run: skip the fit')
+    parser.add_argument('--from-json', type=Path,
+                        help='rewrite the Markdown and YAML files from this JSON, run nothing')
     parser.add_argument('--markdown', type=Path)
     parser.add_argument('--json', type=Path)
     parser.add_argument('--rig-yaml', type=Path)
     parser.add_argument('--ptp-yaml', type=Path)
     args = parser.parse_args()
+    if args.from_json is not None:
+        write(json.loads(args.from_json.read_text()), args)
+        return
     cal: dict[str, Any]
     cpu0 = time.process_time()
-    result: CalibrationResult | None = None
     if args.values is None:
         def progress(e: Evaluation) -> None:
             print(f'[{time.process_time() - cpu0:6.0f} s] cost {e.cost:.4f} ' + ' '.join(
                 f'{k.split(".")[-1]}={v:.4g}' for k, v in e.values.items()), file=sys.stderr)
-        result = calibrate(steady=args.steady, sine=args.sine,
+        result: CalibrationResult = calibrate(steady=args.steady, sine=args.sine,
                            max_iterations=args.max_iterations, progress=progress)
         cal = {'values': result.values, 'start': result.start, 'cost': result.cost,
                'start_cost': result.start_cost, 'evaluations': len(result.evaluations),
-               'message': result.message, 'active': list(result.active)}
+               'message': result.message, 'active': list(result.active),
+               'history': [{'values': e.values, 'cost': e.cost} for e in result.evaluations]}
     else:
         prev = json.loads(args.values.read_text())
         cal = prev['calibration']
-    cal['cpu_s'] = time.process_time() - cpu0
+    cal['cpu_s'] = time.process_time() - cpu0  # the fit's
     fitted, default = scenario(cal['values']), scenario(default_values())
     figures = {
         'pivf_fitted': measure('pivf', 'paper', fitted),
@@ -322,8 +360,14 @@ def main() -> None:
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(doc, indent=2) + '\n')
+    write(doc, args)
+
+
+def write(doc: dict[str, Any], args: argparse.Namespace) -> None:
+    """Write the Markdown report and the YAML files asked for."""
+    cal = doc['calibration']
     if args.markdown:
-        args.markdown.write_text(markdown(doc, result))
+        args.markdown.write_text(markdown(doc))
     if args.rig_yaml:
         args.rig_yaml.write_text(
             '# Rig parameters fitted to the paper\'s PIVF rows (docs/paper_calibration.md);\n'
@@ -332,8 +376,8 @@ def main() -> None:
     if args.ptp_yaml:
         args.ptp_yaml.write_text(
             '# PTP profile fitted to the paper\'s PIVF rows (docs/paper_calibration.md):\n'
-            '# simulate --trajectory ptp --trajectory-params this file --rig-params '
-            'config/rig_paper_fit.yaml\n' + ptp_yaml(cal['values'], ORIGIN))
+            f'#   simulate --trajectory ptp --trajectory-params {args.ptp_yaml} --rig-params '
+            f'{args.rig_yaml or "config/rig_paper_fit.yaml"}\n' + ptp_yaml(cal['values'], ORIGIN))
 
 
 if __name__ == '__main__':

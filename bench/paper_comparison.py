@@ -29,6 +29,7 @@ from typing import Any
 
 from barrel_ros.core.analysis.report import RunSummary, summarize_run
 from barrel_ros.core.control.presets import preset_path
+from barrel_ros.core.control.trajectory import PtpParams
 from barrel_ros.core.loop import RunConfig, run_closed_loop
 
 #: The paper's figures [deg]: (PIVF, SMC).
@@ -150,7 +151,9 @@ def markdown(results: dict[str, dict[str, RunSummary]], rows: dict[str, dict[str
         '# Paper comparison on the emulator',
         '',
         f'Output of `python bench/paper_comparison.py --seeds {" ".join(map(str, by_seed))}` '
-        f'(default rig parameters, default trajectories: PTP 20°→50°→20° with 3 s septic moves, '
+        f'(default rig parameters, default trajectories: PTP 20°→50°→20° with septic moves of '
+        f'{PtpParams().move_time:g} s up and {PtpParams().return_time:g} s down (3 s down is '
+        'faster than full valve opening: docs/paper_calibration.md), '
         'the paper\'s sine and multi-sine); the first two tables are seed '
         f'{seed}. Errors in degrees, e = θ − θd (true angle); sine figures after the 4 s '
         'blend-in; steady error = mean |e| over the last half of each hold. The `tuned` PIVF '

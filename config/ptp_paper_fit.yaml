@@ -1,0 +1,7 @@
+# PTP profile fitted to the paper's PIVF rows (docs/paper_calibration.md):
+#   simulate --trajectory ptp --trajectory-params config/ptp_paper_fit.yaml --rig-params config/rig_paper_fit.yaml
+valve_check: {value: 1, unit: '1', source: 'calibrated to the paper PIVF rows (bench/paper_calibration.py): warn, the fitted return may saturate the valve'}
+move_time: {value: 4.327, unit: s, source: 'calibrated to the paper PIVF rows (bench/paper_calibration.py)'}
+return_time: {value: 3.16, unit: s, source: 'calibrated to the paper PIVF rows (bench/paper_calibration.py)'}
+dwell: {value: 7.222, unit: s, source: 'calibrated to the paper PIVF rows (bench/paper_calibration.py)'}
+final_dwell: {value: 7.222, unit: s, source: 'calibrated to the paper PIVF rows (bench/paper_calibration.py)'}
