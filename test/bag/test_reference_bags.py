@@ -53,6 +53,7 @@ def test_tuned_smc_beats_pivf_on_the_descent(tmp_path: Path) -> None:
     rows = {r['figure']: r for r in json.loads((tmp_path / 'comparison.json').read_text())
             ['rows']}
     # Against the fair (tuned) PIVF, whose direction-aware feed-forward already halves the
-    # paper PIVF's descending error: 4.15° → 1.78°, 57 % (the paper's 67 % is against its PIVF).
+    # paper PIVF's descending error: 2.08° → 0.14°, 93 % with the default 4 s return (57 % with
+    # the old 3 s one, a saturation event; the paper's 67 % is against its PIVF).
     assert rows['descending_max_deg']['improvement_pct'][0] > 50.0
     assert rows['descending_max_deg']['values'][1] < 2.0
