@@ -47,7 +47,7 @@ observer:
   ramp_time: {value: 0.2, unit: s, source: control_design.md §6}
   max_velocity: {value: 2.0, unit: rad/s, source: estimate}
   max_acceleration: {value: 40.0, unit: rad/s^2, source: estimate}
-  # The 2.8 m hoses ring at 78/155 Hz (aliased at 500 Hz); fed raw into b_k they close a ~90 Hz
+  # The 2.8 m hoses ring at 88/130 Hz (cap/rod line, aliased at 500 Hz); fed raw into b_k they close a ~90 Hz
   # limit cycle through the SMC (TV(u) ≈ 400 V/s). A 30 Hz critically damped low-pass removes it
   # (TV ≈ 40 V/s) and keeps the tracking (bench/paper_comparison.py).
   pressure_cutoff: {value: 30.0, unit: Hz, source: designed (emulator study)}

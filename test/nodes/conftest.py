@@ -137,3 +137,16 @@ def wait_for(condition: object, timeout: float, what: str) -> None:
 
 
 PYTHON = sys.executable
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Every node test goes to one xdist worker (``scripts/test`` runs ``-n 2 --dist loadgroup``).
+
+    The node tests run real-time suites: one at a time they are the machine's only real-time
+    load (and draw their domains from one range without racing each other), while the other
+    worker runs the core, bag and CLI tests, which start no ROS process.
+    """
+    here = Path(__file__).parent
+    for item in items:
+        if here in item.path.parents:
+            item.add_marker(pytest.mark.xdist_group('ros_nodes'))

@@ -84,7 +84,7 @@ class ObserverParams:
     )
     pressure_cutoff: float = spec(
         0.0, 'rad/s', (0.0, 1e4), 'designed',
-        'Port-pressure low-pass corner (0 = off); rejects the hose modes (78 Hz, aliased)'
+        'Port-pressure low-pass corner (0 = off); rejects the hose modes (88/130 Hz, aliased)'
     )
 
 
