@@ -140,7 +140,12 @@ class ObserverNode(SuiteNode):
         self.diag.refresh = self._refresh
         self.diag.set(OK, f'preset {preset.name}: waiting for samples', publish_now=True)
         self.add_on_set_parameters_callback(
-            lambda params: stage_live_change(self, self.tuning, params, self._slots.done))
+            lambda params: stage_live_change(self, self.tuning, params, self._slots.done,
+                                             self._run_ended()))
+
+    def _run_ended(self) -> str:
+        """What the node says of the run's end once its last sample was handled, else ''."""
+        return self.run_end.describe() if self.reached_last and self.run_end is not None else ''
 
     def _refresh(self) -> None:
         now = self._now(None)

@@ -113,11 +113,12 @@ def main() -> int:
                 deadline = time.monotonic() + args.timeout
                 while len(seen) < args.after_state and time.monotonic() < deadline:
                     executor.spin_once(timeout_sec=0.01)
+            asked = seen[-1] if seen else None  # (states still come in during the call)
             params = [parse(a).to_parameter_msg() for a in args.assignments]
             res = call(node, executor, srv, name, srv.Request(parameters=params),
                        args.timeout, client)
             results = [res.result] if args.atomic else list(res.results)
-            doc = {'after_sample': seen[-1] if seen else None,
+            doc = {'after_sample': asked,
                    'results': [{'successful': r.successful, 'reason': r.reason}
                                for r in results]}
         args.out.write_text(json.dumps(doc))

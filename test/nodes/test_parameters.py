@@ -166,8 +166,10 @@ def test_a_gain_given_at_start_up_is_refused_naming_where_gains_come_from(
 def test_live_changes_apply_at_a_sample_are_recorded_analysed_and_replayed(
         procs: Processes, ros_env: dict[str, str], tmp_path: Path) -> None:
     bag = tmp_path / 'bag'
+    # 16 s of lockstep: on a loaded machine a set-parameters answer can take several seconds
+    # of the run (a change asked for after the last sample is refused: test_runtime.py)
     run = launch(procs, '--mode', 'lockstep', '--trajectory', 'sine', '--controller', 'smc',
-                 '--seed', '7', '--duration', '8', '--bag', str(bag), '--domain',
+                 '--seed', '7', '--duration', '16', '--bag', str(bag), '--domain',
                  ros_env['ROS_DOMAIN_ID'])
     sets = [('ctl', 'controller', ['smc.k1=1500.0', 'safety.soft_max_angle=1.25']),
             ('bad', 'controller', ['smc.k1=100.0']),

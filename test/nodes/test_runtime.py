@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 import threading
 import time
@@ -12,12 +13,16 @@ import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.experimental.events_executor import EventsExecutor
+from rclpy.parameter import Parameter
 from rclpy.qos import ReliabilityPolicy
 from std_msgs.msg import Float64
 
 from barrel_ros.core import contract
+from barrel_ros.core.control.presets import load_preset
+from barrel_ros.core.control.tuning import DesignBounds, observer_tuning
 from barrel_ros.nodes import wire
 from barrel_ros.nodes.runtime.loop import SpinLoop
+from barrel_ros.nodes.runtime.params import stage_live_change
 from barrel_ros.nodes.runtime.polled import take_all
 from barrel_ros.nodes.runtime.qos import publisher_qos, reader_qos
 from barrel_ros.nodes.runtime.suite_node import SuiteNode
@@ -201,4 +206,26 @@ def test_spin_slices_leave_no_pybind11_function_records_behind(context: Context)
         assert sys.getrefcount(record_type) == before
     finally:
         executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+
+
+def test_a_live_change_after_the_runs_last_sample_is_refused_not_accepted_and_lost(
+        context: Context) -> None:
+    preset = load_preset('tuned')
+    bounds = DesignBounds.for_preset(preset, math.radians(75.0))
+    tuning = observer_tuning(preset.observer, bounds)
+    node = rclpy.create_node('tuning_probe', context=context)
+    try:
+        change = [Parameter('observer.omega0', value=30.0)]
+        live = stage_live_change(node, tuning, change, done=3999)
+        assert live.successful
+        assert tuning.pending
+        tuning = observer_tuning(preset.observer, bounds)
+        late = stage_live_change(node, tuning, change, done=3999,
+                                 ended='run complete: 4000 samples (0 … 3999)')
+        assert not late.successful
+        assert late.reason == ('run complete: 4000 samples (0 … 3999): no sample is left to '
+                               'apply the change to')
+        assert not tuning.pending
+    finally:
         node.destroy_node()

@@ -389,16 +389,19 @@ def declare_run_id(node: Node) -> str:
                           "with another run_id on the domain stops the node ('' = no check)")
 
 
-def stage_live_change(node: Node, tuning: Any, params: Sequence[Parameter],
-                      done: int) -> SetParametersResult:
+def stage_live_change(node: Node, tuning: Any, params: Sequence[Parameter], done: int,
+                      ended: str = '') -> SetParametersResult:
     """A set-parameters callback's answer (``ros2 param set``): check the change, stage it.
 
     rclpy has refused read-only and out-of-range values already; ``tuning`` (a core
     :class:`~barrel_ros.core.control.tuning.LiveTuning`) checks the rest and stages the change,
-    which the node applies from the sample after ``done``, never within one.
+    which the node applies from the sample after ``done``, never within one. Once the run's
+    last sample was handled (``ended``: what the node says of the run's end) no sample is left
+    to apply it to, and the change is refused rather than accepted and never applied.
     """
     changes = {p.name: p.value for p in params}
-    reason = str(tuning.stage(changes))
+    reason = (f'{ended}: no sample is left to apply the change to' if ended
+              else str(tuning.stage(changes)))
     if reason:
         node.get_logger().warning(f'parameter change {changes}: {reason}')
         return SetParametersResult(successful=False, reason=reason)
