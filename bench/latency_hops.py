@@ -45,7 +45,9 @@ def listen(out: Path, duration: float) -> None:
     from barrel_ros.nodes.runtime.polled import take_all  # noqa: PLC0415
     from barrel_ros.nodes.runtime.qos import reader_qos  # noqa: PLC0415
     from barrel_ros.nodes.runtime.suite_node import SuiteNode  # noqa: PLC0415
+    from barrel_ros.nodes.runtime.transport import configure_transport  # noqa: PLC0415
 
+    configure_transport()  # the suite's transport (BARREL_DDS_TRANSPORT)
     rclpy.init()
     node = SuiteNode('latency_listener')
     types = {'pressure_b': FluidPressure}

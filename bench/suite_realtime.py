@@ -67,11 +67,18 @@ CONFIGS: dict[str, list[str]] = {
     'grouped-fifo': ['--group', 'observer+controller', '--rt-priority', '20'],
     'grouped2-fifo': ['--group', 'observer+controller,trajectory+recorder', '--rt-priority',
                       '20'],
+    # the same over the middleware's default transport (shared memory and UDP; before the
+    # suite went UDP-only: README, DDS transport)
+    'separate-fifo-shm': ['--group', 'none', '--rt-priority', '20', '--dds-transport', 'shm'],
+    'grouped2-fifo-shm': ['--group', 'observer+controller,trajectory+recorder', '--rt-priority',
+                          '20', '--dds-transport', 'shm'],
     'all-fifo': ['--group', 'all', '--rt-priority', '20'],  # lockstep only
     'all': ['--group', 'all', '--no-rt'],  # lockstep only: the lockstep default
 }
 #: Configurations that exist only in lockstep (the plant shares a process only there).
 LOCKSTEP_ONLY = frozenset({'all-fifo', 'all'})
+#: The domain of every real-time run (``--domain``; None: a free one in 150–230 each).
+DOMAIN: int | None = None
 _STAMP = re.compile(r'\[(\d+\.\d+)\] \[plant\]: (.*)')
 
 
@@ -92,16 +99,20 @@ def realtime(duration: float, work: Path, launch_args: list[str]) -> dict[str, A
     bag = work / 'realtime'
     params, lat_file = probe_params(work)
     logs = Path(f'{bag}.logs')
-    domain = free_domain(150, 230)
+    domain = DOMAIN if DOMAIN is not None else free_domain(150, 230)
     proc = launch_realtime(bag, duration, launch_args, params, domain=domain)
     hops_file = work / 'hops.json'
     # the listener's DDS threads stamp the arrivals: under SCHED_FIFO where permitted, so
     # its own scheduling does not show as the suite's latency
+    # on the run's transport (the node suite's: ``--dds-transport``, else UDP only)
+    listener_env = suite_env(domain)
+    if '--dds-transport' in launch_args:
+        listener_env['BARREL_DDS_TRANSPORT'] = launch_args[launch_args.index('--dds-transport') + 1]
     fifo = ['chrt', '-f', '20'] if subprocess.run(['chrt', '-f', '20', 'true'],
                                                   check=False).returncode == 0 else []
     listener = subprocess.Popen(
         [*fifo, sys.executable, str(Path(__file__).with_name('latency_hops.py')), '--out',
-         str(hops_file), '--duration', str(duration + 5.0)], env=suite_env(domain),
+         str(hops_file), '--duration', str(duration + 5.0)], env=listener_env,
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     wait_start(proc, logs / 'plant.log', 120)
     time.sleep(min(1.0, duration / 10))
@@ -185,7 +196,11 @@ def main(argv: list[str] | None = None) -> int:
                         help='rounds of real-time runs, the configurations interleaved')
     parser.add_argument('--no-lockstep', action='store_true', help='real time only')
     parser.add_argument('--out', type=Path, help='also write the JSON here')
+    parser.add_argument('--domain', type=int, default=None,
+                        help='ROS_DOMAIN_ID of every real-time run (default: a free one)')
     args = parser.parse_args(argv)
+    global DOMAIN  # noqa: PLW0603 (one setting for every run of this invocation)
+    DOMAIN = args.domain
     results: dict[str, dict[str, Any]] = {c: {'launch_args': CONFIGS[c], 'realtime': [],
                                               'lockstep': None} for c in args.configs}
     with tempfile.TemporaryDirectory(prefix='barrel_bench_') as tmp:

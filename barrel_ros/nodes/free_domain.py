@@ -24,6 +24,8 @@ from rclpy.signals import SignalHandlerOptions
 
 from barrel_ros.cli.arguments import ArgumentParser, field_number
 from barrel_ros.core.config import spec
+from barrel_ros.nodes.runtime.exits import StartupError
+from barrel_ros.nodes.runtime.transport import configure_transport
 
 #: Exit status when no free domain was found.
 EXIT_NONE_FREE = 1
@@ -92,6 +94,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--exclude', type=_range, nargs='*', default=[],
                         help='domain ids (or LOW-HIGH ranges) not to take, e.g. locked ones')
     args = parser.parse_args(argv)
+    try:
+        configure_transport()  # the domain is probed as the nodes will use it
+    except StartupError as err:
+        print(f'error: {err}', file=sys.stderr)
+        return err.exit_code
     low, high = args.candidates
     excluded = {d for lo, hi in args.exclude for d in range(lo, hi + 1)}
     pool = [d for d in range(low, high + 1) if d not in excluded]

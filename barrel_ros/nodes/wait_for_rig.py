@@ -24,6 +24,8 @@ from barrel_ros.cli.arguments import ArgumentParser, field_number
 from barrel_ros.core import contract
 from barrel_ros.core.config import spec
 from barrel_ros.nodes.conversions import qos_profile
+from barrel_ros.nodes.runtime.exits import StartupError
+from barrel_ros.nodes.runtime.transport import configure_transport
 
 #: Exit status when the rig did not show up in time.
 EXIT_TIMEOUT = 3
@@ -47,6 +49,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--timeout', type=field_number('--timeout', WaitArguments, 'timeout'),
                         default=10.0, help='seconds, 0 … 3600 (default 10)')
     args = parser.parse_args(argv)
+    try:
+        configure_transport()  # the rig is reached as the nodes will reach it
+    except StartupError as err:
+        print(f'error: {err}', file=sys.stderr)
+        return err.exit_code
     rclpy.init(args=None, signal_handler_options=SignalHandlerOptions.NO)
     node = Node('wait_for_rig')
     seen: set[str] = set()

@@ -43,6 +43,12 @@ def node_pid(logs: Path, name: str) -> int:
     return pids[0]
 
 
+def shared_memory_segments(pid: int) -> set[str]:
+    """The Fast DDS shared-memory segments (``/dev/shm/fastrtps_*``) process ``pid`` maps."""
+    maps = Path(f'/proc/{pid}/maps').read_text().splitlines()
+    return {line.split()[-1] for line in maps if '/dev/shm/fastrtps_' in line}
+
+
 def first_zero_after(rig: dict[str, object], t_ns: int) -> float:
     """Seconds from ``t_ns`` to the first 0 V command the rig received at or after it."""
     commands = rig['commands']
@@ -111,6 +117,10 @@ def test_a_killed_observer_puts_the_valve_at_zero_by_the_stale_rule(
     bag, rig_out, proc, rig = controlled_run(procs, ros_env, tmp_path, '--group', 'none')
     logs = Path(f'{bag}.logs')
     pid = node_pid(logs, 'observer')
+    # no lock a dead process could hold between the observer, the controller and the recorder
+    for name in ('observer', 'controller', 'recorder'):
+        assert not shared_memory_segments(node_pid(logs, name)), (
+            f'{name} sends through Fast DDS shared memory')
     t_cause = time.monotonic_ns()
     os.kill(pid, signal.SIGKILL)
     rc = proc.wait(timeout=90)

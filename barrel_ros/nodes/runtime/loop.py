@@ -53,6 +53,7 @@ from barrel_ros.nodes.runtime.graph import GRAPH_CHECK_PERIOD
 from barrel_ros.nodes.runtime.params import check_overrides
 from barrel_ros.nodes.runtime.signals import StopSignals
 from barrel_ros.nodes.runtime.suite_node import SuiteNode
+from barrel_ros.nodes.runtime.transport import configure_transport
 
 #: Executors.
 EXECUTORS = ('events', 'single')
@@ -205,6 +206,11 @@ def run_nodes(factories: Sequence[Callable[[], SuiteNode]], *, usage: str,
     args = list(sys.argv if argv is None else argv)
     if wants_help(args, usage):
         return EXIT_OK
+    try:
+        transport = configure_transport()  # UDP only: see transport's docstring
+    except StartupError as err:
+        print(f'error: {err}', file=sys.stderr)
+        return err.exit_code
     stop = StopSignals()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[SuiteNode] = []
@@ -241,6 +247,7 @@ def run_nodes(factories: Sequence[Callable[[], SuiteNode]], *, usage: str,
         gc.collect()
         gc.freeze()
         for node in nodes:
+            node.get_logger().info(transport)
             node.get_logger().info('started')
         _spin(loop, stop, poll, until)
     finally:

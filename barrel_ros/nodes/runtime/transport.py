@@ -1,0 +1,84 @@
+"""The DDS transport of a suite process: UDPv4 only, never Fast DDS's shared memory.
+
+Fast DDS (rmw_fastrtps_cpp) sends to a participant on the same machine through a shared-memory
+port: a ring buffer in ``/dev/shm`` with an interprocess mutex that every sender locks for each
+message. A process that dies while it holds that mutex (SIGKILL, a crash: it sends to its
+peers' ports hundreds of times a second) leaves it locked, and from then on every send to that
+port waits out Boost's 1 s lock timeout, inside the sender's ``publish`` (synchronous
+publication) with the Python GIL held. Measured (``bench/fail_safe_stall.py``): an observer
+killed while it held the recorder's port lock kept the controller's stale-rule 0 V from the
+rig for seconds, blocked in ``interprocess_mutex::lock`` under ``Publisher.publish``; with UDP
+a dead peer holds nothing that a sender waits for. So every suite process configures its
+participant, before ``rclpy.init``, from ``BARREL_DDS_TRANSPORT``:
+
+* ``udp`` (default): UDPv4 only. With ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, for which
+  rmw_fastrtps_cpp adds its shared-memory transport and no setting removes it, the process runs
+  with ``SYSTEM_DEFAULT`` and :data:`LOCALHOST_PROFILE` (the same discovery: no multicast, the
+  participants on 127.0.0.1); with any other range (SUBNET for a rig on the network),
+  ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``.
+* ``shm``: the middleware's own default (shared memory and UDP), for comparisons only.
+
+Another RMW implementation is left alone. The rig's driver and other ROS programs may use
+shared memory among themselves; with the suite's processes they talk UDP.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import MutableMapping
+from pathlib import Path
+
+from barrel_ros.nodes.runtime.exits import StartupError
+
+#: The environment variable that selects the transport.
+TRANSPORT_ENV = 'BARREL_DDS_TRANSPORT'
+#: The transports it may name: ``udp`` (the default) and ``shm`` (the middleware's own).
+TRANSPORTS = ('udp', 'shm')
+#: The Fast DDS participant profile of a LOCALHOST process (UDPv4 only).
+LOCALHOST_PROFILE = Path(__file__).with_name('fastdds_localhost_udp.xml')
+#: FASTDDS_BUILTIN_TRANSPORTS values without shared memory.
+_UDP_ONLY = ('UDPv4', 'UDPv6')
+
+
+def configure_transport(environ: MutableMapping[str, str] | None = None) -> str:
+    """Set this process's DDS environment for :data:`TRANSPORT_ENV` (call before rclpy.init).
+
+    Args:
+        environ: The environment to change (default ``os.environ``, which the middleware
+            reads when rclpy initialises).
+
+    Returns:
+        What the participant will use, in a few words (for a log line).
+
+    Raises:
+        StartupError: The variable names no transport, or the environment asks for shared
+            memory in a way this cannot override silently.
+    """
+    env = os.environ if environ is None else environ
+    kind = env.get(TRANSPORT_ENV, 'udp') or 'udp'
+    if kind not in TRANSPORTS:
+        raise StartupError(f'{TRANSPORT_ENV}={kind!r} names no transport: use udp (the '
+                           'default) or shm (the middleware default, for comparisons)')
+    if kind == 'shm':
+        return 'DDS transport: the middleware default (shared memory and UDP)'
+    if env.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp') != 'rmw_fastrtps_cpp':
+        return f'DDS transport: the default of {env["RMW_IMPLEMENTATION"]}'
+    if env.get('ROS_AUTOMATIC_DISCOVERY_RANGE', '').upper() == 'LOCALHOST':
+        for name in ('ROS_STATIC_PEERS', 'FASTRTPS_DEFAULT_PROFILES_FILE'):
+            if env.get(name, '') and env[name] != str(LOCALHOST_PROFILE):
+                raise StartupError(
+                    f'{name} is set, and with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST the '
+                    f'UDP-only transport replaces it ({LOCALHOST_PROFILE.name}): unset it, '
+                    f'use ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET, or {TRANSPORT_ENV}=shm '
+                    '(shared memory: see README, DDS transport)')
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SYSTEM_DEFAULT'
+        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(LOCALHOST_PROFILE)
+        env.pop('FASTDDS_BUILTIN_TRANSPORTS', None)
+        return 'DDS transport: UDPv4 on localhost (no shared memory)'
+    given = env.get('FASTDDS_BUILTIN_TRANSPORTS', '')
+    if given and given.split('?')[0] not in _UDP_ONLY:
+        raise StartupError(f'FASTDDS_BUILTIN_TRANSPORTS={given} may use shared memory: unset '
+                           f'it, set it to UDPv4, or set {TRANSPORT_ENV}=shm (see README, DDS '
+                           'transport)')
+    env['FASTDDS_BUILTIN_TRANSPORTS'] = given or 'UDPv4'
+    return f'DDS transport: {env["FASTDDS_BUILTIN_TRANSPORTS"]} (no shared memory)'
