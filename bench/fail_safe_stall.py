@@ -109,18 +109,30 @@ def _shm_ports(pid: int) -> list[int]:
     return sorted(ports)
 
 
-def arm(observer: int, recorder: int, launch_pid: int, stamp: Path,
+def arm(observer: int, recorder: int, domain: int, shm: bool, launch_pid: int, stamp: Path,
         log: Path) -> subprocess.Popen[bytes]:
     """Attach gdb to the observer: kill it inside a send (holding the recorder's port lock).
 
     When it fires, gdb stops the launch script (SIGSTOP), writes the time to ``stamp`` and
     kills the observer.
     """
-    libs = _mapping(observer, lambda p: 'libfastrtps.so' in p)
+    def libs_of() -> list[tuple[int, int, int, str]]:
+        return _mapping(observer, lambda p: 'libfastrtps.so' in p)
+
+    _wait(lambda: any(off == 0 for _, _, off, _ in libs_of()), 60, 'the observer to load DDS')
+    libs = libs_of()
     base = next(lo for lo, _, off, _ in libs if off == 0)
     lib = libs[0][3]
-    ports = _shm_ports(recorder)
-    if ports:  # shared memory: the lock of the recorder's ports, taken
+    # the recorder's user-data unicast ports (RTPS: 7400 + 250 domain + 11 + 2 participant id)
+    user = 7400 + 250 * domain + 11
+    ports: list[int] = []
+
+    def recorder_ports() -> bool:
+        ports[:] = [p for p in _shm_ports(recorder) if p >= user and (p - user) % 2 == 0]
+        return bool(ports)
+
+    if shm:  # shared memory: the lock of the recorder's data port, taken
+        _wait(recorder_ports, 60, "the recorder's shared-memory port")
 
         def ranges() -> list[tuple[int, int]]:  # once the observer has opened them
             names = {f'/dev/shm/fastrtps_port{p}' for p in ports}
@@ -160,9 +172,16 @@ def trial(transport: str, kill: str, domain: int, hold: float, tmp: Path) -> dic
         _wait(lambda: 'waiting up to' in out.read_text() or launch.poll() is not None, 60,
               'the launch script to wait for the rig')
         logs = Path(f'{bag}.logs')
-        pids = node_pids(logs)
+        pids: dict[str, int] = {}
+
+        def started() -> bool:
+            pids.update(node_pids(logs))
+            return {'observer', 'controller', 'recorder'} <= set(pids)
+
+        _wait(started, 30, 'the nodes to start')
         stamp = tmp / 'kill_time'
-        gdb = (arm(pids['observer'], pids['recorder'], launch.pid, stamp, tmp / 'gdb.txt')
+        gdb = (arm(pids['observer'], pids['recorder'], domain, transport == 'shm',
+                   launch.pid, stamp, tmp / 'gdb.txt')
                if kill == 'in-send' else None)
         progress = tmp / 'rig.progress'
         rig = subprocess.Popen([sys.executable, str(STANDIN), '--out', str(tmp / 'rig.json'),
@@ -226,15 +245,18 @@ def main() -> int:
     parser.add_argument('--hold', type=float, default=5.0,
                         help='seconds the launch script is held from the kill')
     parser.add_argument('--out', type=Path, help='also write the JSON here')
+    parser.add_argument('--work', type=Path, help='directory for the runs (kept while running)')
     args = parser.parse_args()
     results: list[dict[str, Any]] = []
-    with tempfile.TemporaryDirectory(prefix='fail_safe_stall_') as tmp:
+    with tempfile.TemporaryDirectory(prefix='fail_safe_stall_', dir=args.work) as tmp:
         for r in range(args.trials):
             for transport in args.transports:
                 for kill in args.kills:
                     where = Path(tmp) / f'{transport}_{kill}_{r}'
                     where.mkdir()
                     res = trial(transport, kill, args.domain, args.hold, where)
+                    res['gdb'] = ((where / 'gdb.txt').read_text()[-300:]
+                                  if (where / 'gdb.txt').is_file() else '')
                     print(json.dumps(res), file=sys.stderr, flush=True)
                     results.append(res)
     report = {'hold_s': args.hold, 'configurations': {

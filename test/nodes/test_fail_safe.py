@@ -7,6 +7,13 @@ controller's stale rule). The bounds are safety bounds, far above the expected f
 a sample period for a signal, ``safety.stale_periods`` = 50 ms for a lost observer; before this
 work 224-695 ms and 497 ms) and far below what a real valve holding its last command may be
 allowed; the measured figures are in the closing note of issue 9.
+
+The lost peer: a process killed while it held the lock of a Fast DDS shared-memory port (it
+sends to its peers' ports hundreds of times a second) leaves the lock held, and every later
+send to that port waits 1 s inside the sender's publish: the controller's 0 V reached the rig
+1.3-7 s late (``bench/fail_safe_stall.py`` kills the observer holding the recorder's port lock
+on purpose). So the suite's processes send over UDP only, which the test checks first: no
+process of the run maps a Fast DDS shared-memory segment.
 """
 
 from __future__ import annotations
