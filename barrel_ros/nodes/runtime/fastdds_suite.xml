@@ -1,7 +1,9 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
-  Fast DDS profile of the barrel_ros nodes (barrel_ros/nodes/runtime/dds.py sets
-  FASTRTPS_DEFAULT_PROFILES_FILE to this file unless it is set already).
+  barrel_ros: the Fast DDS profile of a suite process when ROS_AUTOMATIC_DISCOVERY_RANGE is not
+  LOCALHOST, or with BARREL_DDS_TRANSPORT=shm (barrel_ros/nodes/runtime/transport.py sets
+  FASTRTPS_DEFAULT_PROFILES_FILE to it unless it is set already; transports then come from
+  FASTDDS_BUILTIN_TRANSPORTS). fastdds_localhost_udp.xml carries the same two settings.
 
   Participants announce themselves every 0.5 s instead of every 3 s: a participant that missed
   another's first announcements (a process that starts while the others are busy) discovered
