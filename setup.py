@@ -18,6 +18,7 @@ EXECUTABLES = {
     'rig_report': 'barrel_ros.cli.rig_report:main',
     'simulate': 'barrel_ros.cli.simulate:main',
     'analyze': 'barrel_ros.cli.analyze:main',
+    'identify': 'barrel_ros.cli.identify:main',
     'compare': 'barrel_ros.cli.compare:main',
     'replay_offline': 'barrel_ros.cli.replay_offline:main',
     'replay': 'barrel_ros.nodes.replay_node:main',

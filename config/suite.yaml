@@ -13,7 +13,7 @@
     seed: 0
     # Rig parameter YAML ('' = built-in defaults, same as config/rig.yaml)
     rig_params: ''
-    # Trajectory kind: ptp | sine | multisine
+    # Trajectory kind: ptp | sine | multisine | excitation
     trajectory: ptp
     # Controller: smc | pivf
     controller: smc
@@ -138,6 +138,29 @@ trajectory:
       # Run length [0.01, 3600] s
       duration: 20.0
       # Blend-in (one period) [0, 600] s
+      blend_time: 4.0
+    excitation:
+      # Mean angle [-3.14159, 3.14159] rad
+      offset: 0.6544984694978736
+      # Slow sweep amplitude (covers most of the range) [0, 3.14159] rad
+      sweep_amplitude: 0.3839724354387525
+      # Slow sweep angular frequency (one period in 20 s) [0, 100] rad/s
+      sweep_omega: 0.3141592653589793
+      # Multi-sine component amplitudes at envelope level 1 [0, 3.14159] rad
+      amplitudes: [0.08726646259971647, 0.05235987755982989, 0.026179938779914945]
+      # Multi-sine component angular frequencies (0.12, 0.23, 0.37 Hz) [0, 100] rad/s
+      omegas: [0.7539822368615503, 1.4451326206513049, 2.324778563656447]
+      # Multi-sine component phases (spread: low crest factor) [-6.28319, 6.28319] rad
+      phases: [0.0, 2.0, 4.5]
+      # Envelope levels visited in turn (several amplitudes) [0, 10] 1
+      levels: [0.35, 0.7, 1.0]
+      # Time at each level [0.1, 3600] s
+      level_time: 5.0
+      # Septic ramp between levels (within level_time) [0.05, 3600] s
+      ramp_time: 2.0
+      # Run length [0.01, 3600] s
+      duration: 20.0
+      # Blend-in from rig angle [0, 600] s
       blend_time: 4.0
 
 recorder:

@@ -46,13 +46,13 @@ from barrel_ros.core.analysis.metrics import (
 from barrel_ros.core.analysis.observer_accuracy import SETTLE, ObserverAccuracy, observer_accuracy
 from barrel_ros.core.analysis.report import SINE_BLEND, blend_exclusion
 from barrel_ros.core.analysis.segments import RunSegments, SegmentMetrics, run_segments
-from barrel_ros.core.control.trajectory import PtpParams
+from barrel_ros.core.control.trajectory import TRAJECTORY_KINDS, PtpParams
 from barrel_ros.core.errors import BarrelError
 from barrel_ros.core.rig.balancing import balance_curve
 from barrel_ros.core.rig.params import load_rig_parameters
 
 _DEG = 180.0 / math.pi
-TRAJECTORIES = ('ptp', 'sine', 'multisine')
+TRAJECTORIES = tuple(TRAJECTORY_KINDS)
 #: ``--blend``: a trajectory's ``blend_time`` [s].
 BLEND = field_number('--blend', PtpParams, 'blend_time')
 #: ``--settle`` [s].

@@ -107,7 +107,7 @@ def check_resources(r: Resources, duration: float, sample_period: float) -> None
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     """Command-line arguments (an error: one line naming the option, exit status 2)."""
     parser = ArgumentParser(prog='simulate', description=__doc__.split('\n\n')[0])
-    parser.add_argument('--trajectory', choices=('ptp', 'sine', 'multisine'), default='ptp')
+    parser.add_argument('--trajectory', choices=tuple(TRAJECTORY_KINDS), default='ptp')
     parser.add_argument('--controller', choices=CONTROLLERS, default='smc')
     parser.add_argument('--preset', default='tuned', help='tuned, paper, or a preset YAML')
     parser.add_argument('--seed', type=field_number('--seed', RunArguments, 'seed'), default=0,

@@ -521,26 +521,43 @@ def _markdown_rows(cls: type, prefix: str) -> list[str]:
     return rows
 
 
-def section_yaml_lines(instance: object, indent: int = 0) -> list[str]:
+def section_yaml_lines(instance: object, indent: int = 0, *,
+                       sources: Mapping[str, str] | None = None,
+                       notes: Mapping[str, str] | None = None, prefix: str = '') -> list[str]:
     """Render a spec'd dataclass instance as YAML lines: each key with value, unit and source.
 
     Each entry is preceded by a comment holding its description and valid range, so a file
     written this way documents itself (this is how ``config/rig.yaml`` is produced).
+
+    Args:
+        instance: The section.
+        indent: Spaces before each line.
+        sources: Source to record instead of the declared one, by dotted key (e.g. what
+            ``identify`` fitted: ``{'load.inertia': 'identified from bags/run1'}``).
+        notes: A second comment line before an entry, by dotted key.
+        prefix: Dotted key of ``instance`` (for ``sources`` and ``notes``).
     """
     pad = ' ' * indent
     lines: list[str] = []
     for field in dataclasses.fields(instance):  # type: ignore[arg-type]
         value = getattr(instance, field.name)
+        key = f'{prefix}.{field.name}' if prefix else field.name
         if _META in field.metadata:
             info: ParamInfo = field.metadata[_META]
             lines.append(f'{pad}# {info.description} [{info.low:g}, {info.high:g}] {info.unit}')
+            if notes and key in notes:
+                lines.append(f'{pad}# {notes[key]}')
             shown = f'[{", ".join(_yaml_number(v) for v in value)}]' if isinstance(
                 value, tuple) else _yaml_number(value)
+            source = info.source
+            if sources and key in sources:
+                source = '"' + sources[key].replace('\\', '\\\\').replace('"', '\\"') + '"'
             lines.append(f'{pad}{field.name}: {{value: {shown}, unit: "{info.unit}", '
-                         f'source: {info.source}}}')
+                         f'source: {source}}}')
         elif dataclasses.is_dataclass(value):
             lines.append(f'{pad}{field.name}:')
-            lines.extend(section_yaml_lines(value, indent + 2))
+            lines.extend(section_yaml_lines(value, indent + 2, sources=sources, notes=notes,
+                                            prefix=key))
     return lines
 
 

@@ -93,3 +93,11 @@ class TrajectoryError(BarrelError):
 
 class SignalError(BarrelError):
     """A measurement or command is NaN, infinite or outside its physical range."""
+
+
+class IdentificationError(BarrelError):
+    """A bag from which the chosen rig parameters cannot be identified.
+
+    No commands or pressures, or too little excitation; the message names what is missing and
+    which parameters it concerns.
+    """

@@ -107,7 +107,7 @@ class RunConfig:
     """What a run is: it is recorded into every bag (``/barrel/run_config``) as JSON.
 
     Attributes:
-        trajectory: ``ptp``, ``sine`` or ``multisine``.
+        trajectory: ``ptp``, ``sine``, ``multisine`` or ``excitation``.
         controller: ``smc`` or ``pivf``.
         preset: Controller preset name (``tuned``, ``paper``) or a YAML path.
         seed: Sensor noise seed.

@@ -1,9 +1,10 @@
 """``trajectory``: the reference for every sample, published ahead, and the run configuration.
 
-At start-up it validates its trajectory (kind ``ptp``, ``sine`` or ``multisine`` and that kind's
-``<kind>.*`` parameters, each declared from the core's spec with unit and range) and publishes
-the run configuration (:class:`~barrel_ros.core.loop.RunConfig` as JSON, latched) on
-``/barrel/run_config``; the plant starts from it and the recorder records it.
+At start-up it validates its trajectory (kind ``ptp``, ``sine``, ``multisine`` or
+``excitation`` and that kind's ``<kind>.*`` parameters, each declared from the core's spec
+with unit and range) and publishes the run configuration
+(:class:`~barrel_ros.core.loop.RunConfig` as JSON, latched) on ``/barrel/run_config``; the
+plant starts from it and the recorder records it.
 
 On the FIRST valid encoder sample k0 once its links are matched (``suite_nodes``: with a real
 rig already streaming, references must not go out before the controller and recorder listen)
@@ -70,7 +71,8 @@ USAGE = """usage: trajectory [--ros-args --params-file FILE -p name:=value ...]
 Reference generator node. Subscribes to /barrel/encoder; publishes /barrel/reference (one per
 sample, frame_id = its index, published `preview` samples ahead), /barrel/run_config (latched
 JSON) and /diagnostics.
-Parameters: trajectory (ptp|sine|multisine), ptp.*, sine.*, multisine.* (SI units), duration,
+Parameters: trajectory (ptp|sine|multisine|excitation), ptp.*, sine.*, multisine.*, excitation.*
+(SI units), duration,
 controller, preset, seed, rig_params (recorded in the run config), exit_when_done, preview,
 poll_period."""
 

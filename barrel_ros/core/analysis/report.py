@@ -21,7 +21,12 @@ from barrel_ros.core.analysis.metrics import (
     HOLD_AFTER_DESCENT,
 )
 from barrel_ros.core.analysis.segments import RunSegments, run_segments
-from barrel_ros.core.control.trajectory import MultiSineParams, PtpParams, SineParams
+from barrel_ros.core.control.trajectory import (
+    ExcitationParams,
+    MultiSineParams,
+    PtpParams,
+    SineParams,
+)
 
 FloatArray = npt.NDArray[np.float64]
 _DEG = 180.0 / math.pi
@@ -33,7 +38,8 @@ SINE_BLEND = SineParams().blend_time
 def default_blend(trajectory: str) -> float:
     """The default blend-in time [s] of a trajectory kind."""
     return {'ptp': PtpParams().blend_time, 'sine': SineParams().blend_time,
-            'multisine': MultiSineParams().blend_time}.get(trajectory, SINE_BLEND)
+            'multisine': MultiSineParams().blend_time,
+            'excitation': ExcitationParams().blend_time}.get(trajectory, SINE_BLEND)
 
 
 def blend_exclusion(time: npt.ArrayLike, exclude: float, trajectory: str

@@ -35,6 +35,8 @@ from barrel_ros.core.control.smc import (
     surface_roots,
 )
 from barrel_ros.core.control.trajectory import (
+    Excitation,
+    ExcitationParams,
     MultiSineParams,
     PointToPoint,
     PtpParams,
@@ -52,6 +54,8 @@ __all__ = [
     'ControlOutput',
     'ControllerPreset',
     'Estimate',
+    'Excitation',
+    'ExcitationParams',
     'ExtendedStateObserver',
     'MultiSineParams',
     'NominalPlant',

@@ -12,6 +12,13 @@ Kinds (built with :func:`make_trajectory`):
   ``final_dwell``. So a run has ascending move, hold, descending move, hold (for target > start).
 * ``'sine'`` — the paper's 36° + 6° sin(0.5πt).
 * ``'multisine'`` — the paper's 36° + 6°(sin 0.5πt + cos 0.6πt + sin 0.2πt).
+* ``'excitation'`` — for identification (``identify``): a slow sweep over most of the range
+  plus a multi-sine whose amplitude steps through several levels, so a run moves both ways,
+  slowly and fast, with small and large amplitudes: xd = offset + A_s·sin(ω_s·t) + e(t)·Σ
+  Aᵢ·sin(ωᵢt + φᵢ), the envelope e(t) holding each of ``levels`` for ``level_time`` and
+  moving to the next with the septic σ over ``ramp_time`` (so xd stays C³). Its defaults stay
+  within the rig's range, 30°/s and the largest jerk of the other kinds' defaults (so the
+  presets' jerk bound, taken over every kind, does not change).
 
 Moves use the septic smoothstep σ(τ) = 35τ⁴ − 84τ⁵ + 70τ⁶ − 20τ⁷ (τ ∈ [0, 1]), whose first
 three derivatives vanish at both ends, so jerk is continuous at the junctions.
@@ -190,6 +197,64 @@ class MultiSineParams:
             raise ParameterError(f'{prefix}.phases', msg)
 
 
+@dataclass(frozen=True)
+class ExcitationParams:
+    """Identification excitation: sweep + multi-sine under a stepped envelope.
+
+    xd = offset + sweep_amplitude·sin(sweep_omega·t) + e(t)·Σ amplitudesᵢ·sin(omegasᵢ·t +
+    phasesᵢ); e(t) holds ``levels[i]`` (cyclically) from i·level_time on and moves to the
+    next level with the septic step over the last ``ramp_time`` of each level.
+
+    Attributes:
+        offset: Mean angle [rad].
+        sweep_amplitude: Amplitude of the slow sweep [rad].
+        sweep_omega: Angular frequency of the sweep [rad/s].
+        amplitudes: Multi-sine component amplitudes at envelope 1 [rad].
+        omegas: Component angular frequencies [rad/s].
+        phases: Component phases [rad].
+        levels: Envelope levels, visited in turn [1].
+        level_time: Time at each level, ramp included [s].
+        ramp_time: Septic ramp from one level to the next [s].
+        duration: Run length [s].
+        blend_time: Blend-in time from the rig's initial angle [s].
+    """
+
+    offset: float = spec(37.5 * _DEG, 'rad', (-math.pi, math.pi), 'designed', 'Mean angle')
+    sweep_amplitude: float = spec(22 * _DEG, 'rad', (0.0, math.pi), 'designed',
+                                  'Slow sweep amplitude (covers most of the range)')
+    sweep_omega: float = spec(2 * math.pi / 20.0, 'rad/s', (0.0, 100.0), 'designed',
+                              'Slow sweep angular frequency (one period in 20 s)')
+    amplitudes: tuple[float, ...] = vector_spec(
+        (5 * _DEG, 3 * _DEG, 1.5 * _DEG), 'rad', (0.0, math.pi), 'designed',
+        'Multi-sine component amplitudes at envelope level 1')
+    omegas: tuple[float, ...] = vector_spec(
+        (2 * math.pi * 0.12, 2 * math.pi * 0.23, 2 * math.pi * 0.37), 'rad/s', (0.0, 100.0),
+        'designed', 'Multi-sine component angular frequencies (0.12, 0.23, 0.37 Hz)')
+    phases: tuple[float, ...] = vector_spec(
+        (0.0, 2.0, 4.5), 'rad', (-2 * math.pi, 2 * math.pi), 'designed',
+        'Multi-sine component phases (spread: low crest factor)')
+    levels: tuple[float, ...] = vector_spec(
+        (0.35, 0.7, 1.0), '1', (0.0, 10.0), 'designed',
+        'Envelope levels visited in turn (several amplitudes)')
+    level_time: float = spec(5.0, 's', (0.1, 3600.0), 'designed', 'Time at each level')
+    ramp_time: float = spec(2.0, 's', (0.05, 3600.0), 'designed',
+                            'Septic ramp between levels (within level_time)')
+    duration: float = spec(20.0, 's', (0.01, 3600.0), 'designed', 'Run length')
+    blend_time: float = spec(4.0, 's', (0.0, 600.0), 'designed', 'Blend-in from rig angle')
+
+    def validate(self, prefix: str = 'excitation') -> None:
+        """Raise :class:`ParameterError` on unequal component lists, no level or a long ramp."""
+        n = len(self.amplitudes)
+        if len(self.omegas) != n or len(self.phases) != n:
+            msg = f'amplitudes, omegas and phases need equal lengths (got {n}, '
+            msg += f'{len(self.omegas)}, {len(self.phases)})'
+            raise ParameterError(f'{prefix}.phases', msg)
+        if not self.levels:
+            raise ParameterError(f'{prefix}.levels', 'give at least one envelope level')
+        if self.ramp_time > self.level_time:
+            raise ParameterError(f'{prefix}.ramp_time', 'must not exceed level_time')
+
+
 def septic(tau: float) -> tuple[float, float, float, float]:
     """Septic smoothstep σ(τ) and its first three derivatives with respect to τ.
 
@@ -361,6 +426,76 @@ class SumOfSines(_Blended):
         return Reference(x, v, a, j)
 
 
+class Excitation(_Blended):
+    """The identification excitation (see :class:`ExcitationParams`), blended in."""
+
+    def __init__(
+        self,
+        params: ExcitationParams,
+        *,
+        initial_angle: float | None = None,
+        limits: TrajectoryLimits | None = None,
+        check: bool = True,
+    ) -> None:
+        """Build and (unless ``check`` is false) check the trajectory.
+
+        Args:
+            params: The excitation.
+            initial_angle: Rig angle at t = 0 [rad]; ``None`` means the nominal f(0).
+            limits: Feasibility limits; ``None`` means the defaults.
+            check: Scan the whole trajectory against ``limits`` now.
+
+        Raises:
+            TrajectoryError: If an angle or the peak speed is outside ``limits``.
+        """
+        self.params = params
+        theta0 = self._nominal(0.0).position if initial_angle is None else initial_angle
+        super().__init__(initial_angle=theta0, blend_time=params.blend_time)
+        if check:
+            check_trajectory(self, limits or TrajectoryLimits(), 'excitation')
+
+    @property
+    def duration(self) -> float:
+        """Run length [s]."""
+        return self.params.duration
+
+    def envelope(self, t: float) -> tuple[float, float, float, float]:
+        """e(t) and its first three time derivatives."""
+        p = self.params
+        n = len(p.levels)
+        i = max(0, math.floor(t / p.level_time))
+        here = p.levels[i % n]
+        ramp_start = (i + 1) * p.level_time - p.ramp_time
+        if t < ramp_start:
+            return here, 0.0, 0.0, 0.0
+        step = p.levels[(i + 1) % n] - here
+        inv = 1.0 / p.ramp_time
+        s, ds, dds, ddds = septic((t - ramp_start) * inv)
+        return here + step * s, step * ds * inv, step * dds * inv**2, step * ddds * inv**3
+
+    def _nominal(self, t: float) -> Reference:
+        p = self.params
+        w = p.sweep_omega
+        sw = p.sweep_amplitude * math.sin(w * t)
+        cw = p.sweep_amplitude * math.cos(w * t)
+        g = [0.0, 0.0, 0.0, 0.0]
+        for amp, om, ph in zip(p.amplitudes, p.omegas, p.phases, strict=True):
+            sn = amp * math.sin(om * t + ph)
+            cs = amp * math.cos(om * t + ph)
+            g[0] += sn
+            g[1] += om * cs
+            g[2] -= om * om * sn
+            g[3] -= om * om * om * cs
+        e = self.envelope(t)
+        return Reference(
+            p.offset + sw + e[0] * g[0],
+            w * cw + e[1] * g[0] + e[0] * g[1],
+            -w * w * sw + e[2] * g[0] + 2.0 * e[1] * g[1] + e[0] * g[2],
+            -w * w * w * cw + e[3] * g[0] + 3.0 * e[2] * g[1] + 3.0 * e[1] * g[2]
+            + e[0] * g[3],
+        )
+
+
 def check_trajectory(traj: Trajectory, limits: TrajectoryLimits, name: str, *,
                      start: float = 0.0, stop: float | None = None) -> None:
     """Scan ``traj`` every :data:`CHECK_STEP` over [start, stop] against ``limits``.
@@ -428,9 +563,10 @@ TRAJECTORY_KINDS: dict[str, type] = {
     'ptp': PtpParams,
     'sine': SineParams,
     'multisine': MultiSineParams,
+    'excitation': ExcitationParams,
 }
 
-TrajectoryParams = PtpParams | SineParams | MultiSineParams
+TrajectoryParams = PtpParams | SineParams | MultiSineParams | ExcitationParams
 
 
 def make_trajectory(
@@ -440,8 +576,8 @@ def make_trajectory(
     initial_angle: float | None = None,
     limits: TrajectoryLimits | Mapping[str, object] | None = None,
     check: bool = True,
-) -> PointToPoint | SumOfSines:
-    """Build a trajectory of ``kind`` ('ptp', 'sine' or 'multisine').
+) -> PointToPoint | SumOfSines | Excitation:
+    """Build a trajectory of ``kind`` ('ptp', 'sine', 'multisine' or 'excitation').
 
     Args:
         kind: Trajectory kind.
@@ -484,6 +620,8 @@ def make_trajectory(
             duration=built.duration, blend_time=built.blend_time,
             initial_angle=initial_angle, limits=lim, name=kind, check=check,
         )
+    if isinstance(built, ExcitationParams):
+        return Excitation(built, initial_angle=initial_angle, limits=lim, check=check)
     assert isinstance(built, MultiSineParams)
     comps = tuple(zip(built.amplitudes, built.omegas, built.phases, strict=True))
     return SumOfSines(

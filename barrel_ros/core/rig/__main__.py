@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Mapping
 
 from barrel_ros.core.config import params_markdown, section_yaml_lines
 from barrel_ros.core.rig.params import RigParameters
@@ -20,10 +21,19 @@ YAML_HEADER = """\
 """
 
 
-def rig_yaml_text(params: RigParameters | None = None) -> str:
-    """The YAML text of ``params`` (default: the defaults), as in ``config/rig.yaml``."""
-    lines = section_yaml_lines(params or RigParameters(), 2)
-    return YAML_HEADER + 'rig:\n' + '\n'.join(lines) + '\n'
+def rig_yaml_text(params: RigParameters | None = None, *,
+                  sources: Mapping[str, str] | None = None,
+                  notes: Mapping[str, str] | None = None, header: str = YAML_HEADER) -> str:
+    """The YAML text of ``params`` (default: the defaults), as in ``config/rig.yaml``.
+
+    Args:
+        params: The parameters.
+        sources: Source to record instead of the declared one, by dotted key.
+        notes: An extra comment line before an entry, by dotted key.
+        header: Comment block at the top of the file.
+    """
+    lines = section_yaml_lines(params or RigParameters(), 2, sources=sources, notes=notes)
+    return header + 'rig:\n' + '\n'.join(lines) + '\n'
 
 
 def main() -> None:

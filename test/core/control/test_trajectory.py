@@ -46,7 +46,7 @@ def test_septic_smoothstep_has_zero_derivatives_at_both_ends_and_unit_rise():
     assert septic(0.5)[1] == pytest.approx(140.0 / 64.0)  # peak speed of the septic
 
 
-@pytest.mark.parametrize('kind', ['ptp', 'sine', 'multisine'])
+@pytest.mark.parametrize('kind', ['ptp', 'sine', 'multisine', 'excitation'])
 def test_analytic_derivatives_match_central_differences(kind):
     traj = make_trajectory(kind, initial_angle=30 * DEG)
     times = [0.37 + 0.613 * i for i in range(int(traj.duration / 0.613))]
@@ -71,7 +71,7 @@ def test_blend_in_starts_at_rig_angle_at_rest_and_joins_nominal_at_blend_time():
         assert ref.jerk == pytest.approx(-6 * DEG * w**3 * math.cos(w * t), abs=1e-12)
 
 
-@pytest.mark.parametrize('kind', ['ptp', 'sine', 'multisine'])
+@pytest.mark.parametrize('kind', ['ptp', 'sine', 'multisine', 'excitation'])
 def test_reference_is_continuous_up_to_jerk_everywhere(kind):
     traj = make_trajectory(kind, initial_angle=25 * DEG)
     dt = 1e-4
@@ -95,7 +95,7 @@ def test_reference_is_continuous_up_to_jerk_everywhere(kind):
     assert worst[3] < 20 * dt
 
 
-@pytest.mark.parametrize('kind', ['ptp', 'sine', 'multisine'])
+@pytest.mark.parametrize('kind', ['ptp', 'sine', 'multisine', 'excitation'])
 def test_no_jump_at_blend_and_phase_junctions(kind):
     traj = make_trajectory(kind, initial_angle=25 * DEG)
     junctions = [0.0, traj.params.blend_time if kind == 'ptp' else 4.0]
@@ -220,3 +220,43 @@ def test_an_unchecked_infeasible_trajectory_fails_in_the_piece_that_leaves_the_r
     tr.check_trajectory(traj, limits, 'sine', stop=0.042)
     with pytest.raises(TrajectoryError, match='outside the rig range'):
         tr.check_trajectory(traj, limits, 'sine', start=0.042)
+
+
+def test_excitation_moves_both_ways_over_most_of_the_range_with_several_amplitudes():
+    traj = make_trajectory('excitation', initial_angle=30 * DEG)
+    refs = [traj.sample(0.01 * i) for i in range(int(traj.duration / 0.01) + 1)]
+    pos = [r.position for r in refs]
+    assert max(pos) - min(pos) > 40 * DEG
+    assert max(r.velocity for r in refs) > 8 * DEG
+    assert min(r.velocity for r in refs) < -8 * DEG
+    # the multi-sine's envelope takes each level in turn
+    p = traj.params
+    assert [traj.envelope(i * p.level_time + 0.5)[0] for i in range(3)] == list(p.levels)
+    assert traj.envelope(3 * p.level_time + 0.5)[0] == p.levels[0]
+
+
+def test_excitation_has_no_jump_where_the_envelope_ramps():
+    traj = make_trajectory('excitation', initial_angle=25 * DEG)
+    p = traj.params
+    d = 1e-7
+    for i in range(1, 4):
+        for tj in (i * p.level_time - p.ramp_time, i * p.level_time):
+            a, b = traj.sample(tj - d), traj.sample(tj + d)
+            for x, y in ((a.position, b.position), (a.velocity, b.velocity),
+                         (a.acceleration, b.acceleration), (a.jerk, b.jerk)):
+                assert abs(x - y) < 200 * d, (tj, x, y)
+
+
+def test_excitation_defaults_leave_the_presets_jerk_bound_of_the_other_kinds_unchanged():
+    others = max(peak_values(make_trajectory(k)).jerk for k in ('ptp', 'sine', 'multisine'))
+    assert peak_values(make_trajectory('excitation')).jerk <= others
+    assert 'excitation' in tr.TRAJECTORY_KINDS
+
+
+def test_excitation_outside_the_range_or_too_fast_is_refused():
+    with pytest.raises(TrajectoryError, match='excitation: reference reaches'):
+        make_trajectory('excitation', {'sweep_amplitude': {'value': 40, 'unit': 'deg'}})
+    with pytest.raises(TrajectoryError, match='excitation: reference speed'):
+        make_trajectory('excitation', {'sweep_omega': 3.0})
+    with pytest.raises(ParameterError, match=r'excitation\.ramp_time'):
+        make_trajectory('excitation', {'ramp_time': 6.0})
