@@ -73,7 +73,8 @@ def one_seed(seed: int, duration: float, work: Path, settings: FitSettings,
                      'ci95_relative_half_width': e.half_width, 'inside_ci': inside,
                      'passes': abs(error) <= TOLERANCE or inside})
     worst = max(result.nrmse_validation.values())
-    return {'seed': seed, 'controller': controller, 'duration_s': duration, 'fit_seconds': result.seconds,
+    return {'seed': seed, 'controller': controller, 'duration_s': duration,
+            'fit_seconds': result.seconds,
             'evaluations': result.evaluations, 'optimizer': result.optimizer_status,
             'nrmse_fit': result.nrmse_fit, 'nrmse_validation': result.nrmse_validation,
             'parameters': rows,
@@ -98,7 +99,8 @@ def main() -> None:
     fit_times = [r['fit_seconds'] for r in runs]
     doc = {'benchmark': 'identify_acceptance', 'machine': platform.node(),
            'python': platform.python_version(), 'perturbation': PERTURBATION,
-           'controller': args.controller, 'tolerance': TOLERANCE, 'max_nrmse': MAX_NRMSE, 'keys': list(settings.keys),
+           'controller': args.controller, 'tolerance': TOLERANCE, 'max_nrmse': MAX_NRMSE,
+           'keys': list(settings.keys),
            'window_s': settings.window, 'validation_share': settings.validation_share,
            'fit_seconds_median': float(np.median(fit_times)),
            'fit_seconds_max': float(np.max(fit_times)),

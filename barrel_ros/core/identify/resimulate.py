@@ -127,10 +127,9 @@ def make_windows(size: int, first: int, window: int, validation_share: float,
         raise ValueError(msg)
     starts = []
     for s in nominal:
-        if startable is not None:
-            ok = np.flatnonzero(startable[s:s + window // 2])
-            s = s + int(ok[0]) if ok.size else s
-        starts.append(s)
+        ok = (np.flatnonzero(startable[s:s + window // 2]) if startable is not None
+              else np.zeros(1, dtype=np.int64))
+        starts.append(s + int(ok[0]) if ok.size else s)
     ends = [*starts[1:], min(size - 1, nominal[-1] + window)]
     n = len(starts)
     held = min(n - 1, math.ceil(validation_share * n)) if validation_share > 0.0 else 0

@@ -2,7 +2,7 @@
 
 Acceptance in small (the full campaign, every default parameter on 20 s bags, is
 ``bench/identify_acceptance.py``): a rig whose fitted parameters are each 30 % off the rig
-file's is run in closed loop on a short excitation; identification from its encoder,
+file's is run in closed loop on a 5 s excitation; identification from its encoder,
 pressures and commands, started from the rig file, recovers each within 5 % or inside its
 95 % interval, and re-simulates the held-out part within 2 % NRMSE per channel.
 """
@@ -21,9 +21,9 @@ from barrel_ros.core.rig.params import RigParameters
 from barrel_ros.core.rig.sensors import PressurePair
 
 KEYS = ('load.inertia', 'valve.rated_flow', 'oil.air_fraction', 'supply.relief_crack')
-#: A 6 s excitation: both ways, three amplitude levels, within the rig's limits.
-SHORT_EXCITATION = {'duration': 6.0, 'blend_time': 1.5, 'level_time': 2.0, 'ramp_time': 0.8,
-                    'sweep_amplitude': 0.21, 'sweep_omega': 2 * math.pi / 6.0}
+#: A 5 s excitation: both ways, three amplitude levels, within the rig's limits.
+SHORT_EXCITATION = {'duration': 5.0, 'blend_time': 1.5, 'level_time': 1.6, 'ramp_time': 0.6,
+                    'sweep_amplitude': 0.17, 'sweep_omega': 2 * math.pi / 5.0}
 
 
 def _data(params: RigParameters, config: RunConfig) -> IdentificationData:
