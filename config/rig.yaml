@@ -98,6 +98,8 @@ rig:
     stop_stiffness: {value: 200000000.0, unit: "N/m", source: estimate}
     # End-stop damping (acts only while penetrating) [0, 1e+08] N*s/m
     stop_damping: {value: 100000.0, unit: "N*s/m", source: estimate}
+    # Penetration over which the end-stop damping builds up from zero (keeps the contact force continuous at impact) [1e-07, 0.01] m
+    stop_damping_depth: {value: 0.0001, unit: "m", source: estimate}
   valve:
     # Rated flow at full opening (30 L/min) [1e-06, 0.1] m^3/s
     rated_flow: {value: 0.0005, unit: "m^3/s", source: paper}
@@ -154,5 +156,9 @@ rig:
     # Pressure acquisition resolution over full scale [8, 24] bit
     pressure_adc_bits: {value: 16, unit: "bit", source: estimate}
   integration:
-    # RK4 steps per sample (8 → 0.25 ms at Ts = 2 ms) [1, 200] 1
-    substeps: {value: 8, unit: "1", source: designed}
+    # Integration steps per sample (10 → 0.2 ms at Ts = 2 ms) [1, 200] 1
+    substeps: {value: 10, unit: "1", source: designed}
+    # Exponential RK4 (ETDRK4-B) on the stiff supply and valve-port pressure nodes (1) or classical RK4 throughout (0) [0, 1] 1
+    exponential: {value: 1, unit: "1", source: designed}
+    # Shorter steps that the exponential scheme retakes a step as when it crosses a kink of the model (end-stop contact, spool limit, accumulator empty, relief opening); 1 = never [1, 64] 1
+    kink_refinement: {value: 8, unit: "1", source: designed}

@@ -1,10 +1,10 @@
-"""Compiled right-hand side and fixed-step RK4 integrator of the rig's state equations.
+"""Compiled right-hand side and the fixed-step integrators of the rig's state equations.
 
 The equations are those of ``plant_model.md`` section 4 (see :mod:`barrel_ros.core.rig.plant`
 for the model summary). They are written once, as :func:`numba.njit` functions over a
 :class:`KernelConstants` named tuple, because plain Python cannot meet the 500 Hz budget: one
-2 ms sample needs 8 RK4 steps × 4 evaluations of a 23-state right-hand side (about 1 ms in
-CPython, about 15 µs compiled). Setting ``NUMBA_DISABLE_JIT=1`` runs the very same code as
+2 ms sample needs 10 steps × 4 evaluations of a 23-state right-hand side (about 1.3 ms in
+CPython, about 35 µs compiled). Setting ``NUMBA_DISABLE_JIT=1`` runs the very same code as
 ordinary Python (slow, but debuggable). ``fastmath`` is off, so results are bit-reproducible.
 
 Pressures are gauge [Pa] throughout; gas laws use absolute pressure (gauge + atmospheric).
@@ -17,6 +17,49 @@ State vector (``n`` = hose segments)::
 
 Node 0 of each line is the valve port (what the pressure sensor reads); flow q_k runs from
 node k−1 to node k, and node n is the chamber.
+
+**Why the valve-port nodes are stiff.** A port node is a small volume of oil, V₀ = half a hose
+segment plus the port and manifold (27.5 + 5 cm³), with capacitance C₀ = V₀/β ≈ 4.7e-14 m³/Pa
+at β ≈ 0.69 GPa (oil in series with the hose wall). It is fed through the valve lands, whose
+regularised orifice flow q = K·a·Δp/(Δp² + δ²)^¼ has the conductance ∂q/∂Δp =
+K·a·(Δp²/2 + δ²)/(Δp² + δ²)^(5/4); that is largest at Δp = 0, where it is K·a/√δ = 8.5e-10
+m³/(s·Pa) for a fully open land (K = 2.67e-7 m³/(s·√Pa), δ = 0.1 MPa). Near Δp = 0 the node
+therefore relaxes to its land's upstream pressure with the rate λ = −(∂q/∂Δp)/C₀ ≈ −1.8e4 1/s
+(a 55 µs time constant; the Jacobian along a recorded PTP run and a bang-bang run has its
+most negative eigenvalue, −1.65e4 … −1.75e4 1/s, on exactly these nodes). That is the state of
+saturated motion at small flow: retracting at −10 V against the bottom stop, the rod port
+sits just below the supply. Classical RK4 is stable only for hλ ≥ −2.785 (h < 0.16 ms here);
+at its former default of 8 sub-steps (h = 0.25 ms) hλ ≈ −4.4, and the port node, instead of
+relaxing, is held on a spurious fixed point of the RK4 map (the four stages overshoot past the
+supply and cancel): 110 kPa below the supply instead of 14 kPa; at 10 sub-steps hλ ≈ −3.5,
+still outside. Larger drops (a land passing real flow) soften the node
+(∂q/∂Δp ∝ 1/√Δp: λ ≈ −1.5e3 1/s at 3.5 MPa), which is why gentle runs never showed it. The
+supply node is slow while its accumulator holds gas (C ≈ 1.9e-10 m³/Pa) but becomes as stiff
+once the accumulator is empty (the line volume alone, 1.25e-13 m³/Pa). The other states are
+not stiff at h = 0.2 ms: the hose segments and chambers are joined by inertances (the 78/155
+Hz line modes, oscillatory), the spool is a 100 Hz lag, the barrel on its hydraulic spring
+rings at ~4 Hz and on an end stop at ~27 Hz.
+
+**The scheme** (:func:`exponential_sample`, the default): each step linearises the three stiff
+nodes on their own pressure only (:func:`stiff_rates`: the diagonal ∂ṗ/∂p from the orifice
+conductances, computed analytically), integrates that decay exactly and everything else
+explicitly with Krogstad's exponential RK4 (ETDRK4-B). For every non-stiff state the formulas
+are exactly those of classical RK4; for a stiff node the exponential weights φ_k(hλ) replace
+RK4's 1/k!, so the node relaxes as it should at any hλ ≤ 0. Same four right-hand-side
+evaluations per step; the rates and weights add about 12 %. The default takes 10 steps per
+sample rather than 8 for the hose line modes, which are not stiff but ring hard under a
+chattering command near tank pressure: there 8 steps leave 25 kPa of phase error at port A
+against the 128-step reference, 10 steps 7.5 kPa. A step that crosses a kink of the
+right-hand side (:func:`kink_state`: end-stop contact, the spool at its stops, the supply
+accumulator emptying, a relief opening) is retaken as ``kink_refinement`` shorter steps, so a
+crossing costs the error of a short step. :func:`rk4_sample` (classical RK4) stays, for
+``integration.exponential: 0`` and as the accuracy reference at 128 sub-steps
+(:mod:`barrel_ros.core.rig.accuracy`).
+
+The end-stop force is continuous at contact (:func:`end_stop_force`): with its damper at full
+strength from zero penetration, the force jumped by c·ẋ (32 kN at a 0.32 m/s impact), and no
+fixed-step integrator converged across the jump (classical RK4 at 128 and 512 sub-steps
+differed by 87 kPa on a bang-bang run), so no run with impacts had a reference to agree with.
 """
 
 from __future__ import annotations
@@ -73,6 +116,7 @@ class KernelConstants(NamedTuple):
     fric_smoothing: float
     stop_stiffness: float
     stop_damping: float
+    stop_damping_depth: float
     wall_modulus_cyl: float
     # fluid
     liquid_modulus: float
@@ -214,11 +258,21 @@ def _chamber_capacitance(p: float, volume: float, c: KernelConstants) -> float:
 
 @njit(cache=True)
 def end_stop_force(stroke: float, rate: float, c: KernelConstants) -> float:
-    """One-sided spring-damper force [N] of the end stops at 0 and S (pushes only outward)."""
+    """One-sided spring-damper force [N] of the end stops at 0 and S (pushes only outward).
+
+    The damping builds up linearly over the first ``stop_damping_depth`` of penetration, so the
+    force is continuous at contact (a damper acting at full strength from zero penetration would
+    make the force jump by c·ẋ at the instant of impact, and no fixed-step integrator converges
+    across such a jump: see the module docstring).
+    """
     if stroke > c.stroke:
-        return min(0.0, -c.stop_stiffness * (stroke - c.stroke) - c.stop_damping * rate)
+        pen = stroke - c.stroke
+        ramp = min(1.0, pen / c.stop_damping_depth)
+        return min(0.0, -c.stop_stiffness * pen - c.stop_damping * ramp * rate)
     if stroke < 0.0:
-        return max(0.0, -c.stop_stiffness * stroke - c.stop_damping * rate)
+        pen = -stroke
+        ramp = min(1.0, pen / c.stop_damping_depth)
+        return max(0.0, c.stop_stiffness * pen - c.stop_damping * ramp * rate)
     return 0.0
 
 
@@ -310,6 +364,9 @@ def rk4_sample(x: FloatArray, u: float, torque_ext: float, steps: int, h: float,
                work: FloatArray) -> None:
     """Advance ``x`` in place by ``steps`` classical RK4 steps of ``h`` [s], inputs held.
 
+    Unstable on the valve-port nodes at h > 0.15 ms when a land is fully open with a small drop
+    (see the module docstring); the default is :func:`exponential_sample`.
+
     Args:
         x: State vector, updated in place.
         u: Valve command [V] (zero-order hold over the interval).
@@ -341,3 +398,236 @@ def rk4_sample(x: FloatArray, u: float, torque_ext: float, steps: int, h: float,
         for i in range(m):
             x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         _clamp_pressures(x, c)
+
+
+#: The pressure nodes the exponential scheme treats with their own decay rate: supply, port A,
+#: port B (:func:`stiff_rates` writes their indices and rates in this order).
+STIFF_NODES = 3
+
+
+@njit(cache=True)
+def reg_root_slope(dp: float, delta: float) -> float:
+    """Derivative of :func:`reg_root` [1/√Pa]: (Δp²/2 + δ²)/(Δp² + δ²)^(5/4), largest at 0."""
+    s = dp * dp + delta * delta
+    return (0.5 * dp * dp + delta * delta) / (s * math.sqrt(math.sqrt(s)))
+
+
+@njit(cache=True)
+def stiff_rates(x: FloatArray, c: KernelConstants, index: FloatArray, rate: FloatArray) -> None:
+    """Self-coupling ∂ṗ/∂p [1/s] of the supply and the two valve-port nodes at state ``x``.
+
+    The rate of a node is −(its conductance)/(its capacitance): the conductance is the sum of
+    the slopes of every orifice flow that depends on the node's own pressure (the valve lands
+    to supply and tank, the reliefs, the pump leakage), the capacitance that of the node's oil
+    (port: half a hose segment plus the port volume; supply: line volume plus accumulator).
+    The small term from the pressure dependence of the bulk modulus is left to the explicit
+    part. Writes the state indices into ``index`` and the rates (≤ 0) into ``rate``.
+    """
+    n = c.segments
+    ob = LINE_A + 2 * n + 1
+    pa0 = x[LINE_A]
+    pb0 = x[ob]
+    ps = x[SUPPLY]
+    pt = c.tank_pressure
+    spool = min(1.0, max(-1.0, x[SPOOL]))
+    a_plus = max(spool, 0.0) + c.null_leakage
+    a_minus = max(-spool, 0.0) + c.null_leakage
+    dl = c.regularization
+    g_sa = c.valve_gain * a_plus * reg_root_slope(ps - pa0, dl)
+    g_sb = c.valve_gain * a_minus * reg_root_slope(ps - pb0, dl)
+    g_at = c.valve_gain * a_minus * reg_root_slope(pa0 - pt, dl)
+    g_bt = c.valve_gain * a_plus * reg_root_slope(pb0 - pt, dl)
+    wall = 1.0 / c.wall_modulus_hose
+    port = c.seg_volume * 0.5 + c.port_volume
+    g_a = g_sa + g_at + (c.port_relief_gain if pa0 > c.port_relief_crack else 0.0)
+    g_b = g_sb + g_bt + (c.port_relief_gain if pb0 > c.port_relief_crack else 0.0)
+    cap_s = c.supply_volume / liquid_air_modulus(ps, c)
+    if c.acc_enabled > 0.5:
+        cap_s += gas_capacitance(ps, c.acc_precharge, c.acc_volume, c.acc_polytropic,
+                                 c.atmospheric)
+    g_s = (g_sa + g_sb + (c.pump_leakage if ps > 0.0 else 0.0)
+           + (c.relief_gain if ps > c.relief_crack else 0.0))
+    beta_a = 1.0 / (1.0 / liquid_air_modulus(pa0, c) + wall)
+    beta_b = 1.0 / (1.0 / liquid_air_modulus(pb0, c) + wall)
+    index[0] = SUPPLY
+    index[1] = LINE_A
+    index[2] = ob
+    rate[0] = -g_s / cap_s
+    rate[1] = -beta_a * g_a / port
+    rate[2] = -beta_b * g_b / port
+
+
+#: 1/k! for k = 0 … 11 (the Taylor coefficients of the φ functions).
+_INV_FACTORIAL = (1.0, 1.0, 1.0 / 2.0, 1.0 / 6.0, 1.0 / 24.0, 1.0 / 120.0, 1.0 / 720.0,
+                  1.0 / 5040.0, 1.0 / 40320.0, 1.0 / 362880.0, 1.0 / 3628800.0,
+                  1.0 / 39916800.0)
+
+
+@njit(cache=True)
+def phi_functions(z: float) -> tuple[float, float, float]:
+    """φ1, φ2, φ3 of ``z`` (φ1 = (eᶻ−1)/z, φ_{k+1} = (φ_k − 1/k!)/z; all 1/k! at 0).
+
+    Taylor series φ_k = Σ_j z^j/(j+k)! (9 terms, Horner) below |z| = 0.1, where the
+    recurrence cancels; the recurrence from ``expm1`` above.
+    """
+    if abs(z) < 0.1:
+        p1 = _INV_FACTORIAL[9]
+        p2 = _INV_FACTORIAL[10]
+        p3 = _INV_FACTORIAL[11]
+        for j in range(7, -1, -1):
+            p1 = p1 * z + _INV_FACTORIAL[j + 1]
+            p2 = p2 * z + _INV_FACTORIAL[j + 2]
+            p3 = p3 * z + _INV_FACTORIAL[j + 3]
+        return p1, p2, p3
+    p1 = math.expm1(z) / z
+    p2 = (p1 - 1.0) / z
+    p3 = (p2 - 0.5) / z
+    return p1, p2, p3
+
+
+@njit(cache=True)
+def exponential_step(x: FloatArray, u: float, torque_ext: float, h: float, c: KernelConstants,
+                     bal_x: FloatArray, bal_p: FloatArray, work: FloatArray,
+                     coef: FloatArray) -> None:
+    """One step of ``h`` [s]: exponential RK4 on the stiff nodes, classical RK4 elsewhere.
+
+    Krogstad's ETDRK4-B (Krogstad 2005, "Generalized integrating factor methods for stiff
+    PDEs", J. Comput. Phys. 203) on x' = L·(x − xₙ) + N(x) with L the diagonal of
+    :func:`stiff_rates` at the step's start, zero for every other state: for those the
+    stage and weight formulas are exactly classical RK4's, for the stiff nodes the decay
+    e^{hL} is integrated exactly and only the slow remainder N explicitly.
+
+    Args:
+        x: State, updated in place.
+        u: Valve command [V] (held).
+        torque_ext: External torque [N·m] (held).
+        h: Step [s].
+        c: Kernel constants.
+        bal_x: Balancing table stroke grid [m].
+        bal_p: Balancing table pressures [Pa].
+        work: Scratch of shape (≥ 5, len(x)).
+        coef: Scratch of shape (9, STIFF_NODES): index, rate, then the step's weights.
+    """
+    k1 = work[0]
+    k2 = work[1]
+    k3 = work[2]
+    k4 = work[3]
+    xt = work[4]
+    m = x.shape[0]
+    nodes = coef.shape[1]
+    index = coef[0]
+    lam = coef[1]
+    rhs(x, k1, u, torque_ext, c, bal_x, bal_p)
+    stiff_rates(x, c, index, lam)
+    for s in range(nodes):
+        z = h * lam[s]
+        p1, p2, p3 = phi_functions(z)
+        q1, q2, _ = phi_functions(0.5 * z)
+        coef[2, s] = 0.5 * h * q1                     # stage 2: · N1
+        coef[3, s] = h * q2                           # stage 3: + · (N2 − N1)
+        coef[4, s] = h * p1                           # stage 4: · N1
+        coef[5, s] = 2.0 * h * p2                     # stage 4: + · (N3 − N1)
+        coef[6, s] = h * (p1 - 3.0 * p2 + 4.0 * p3)   # result: · N1
+        coef[7, s] = h * (2.0 * p2 - 4.0 * p3)        # result: · (N2 + N3)
+        coef[8, s] = h * (4.0 * p3 - p2)              # result: · N4
+    for i in range(m):
+        xt[i] = x[i] + 0.5 * h * k1[i]
+    for s in range(nodes):
+        i = int(index[s])
+        xt[i] = x[i] + coef[2, s] * k1[i]
+    rhs(xt, k2, u, torque_ext, c, bal_x, bal_p)
+    for s in range(nodes):
+        i = int(index[s])
+        k2[i] -= lam[s] * (xt[i] - x[i])
+    for i in range(m):
+        xt[i] = x[i] + 0.5 * h * k2[i]
+    for s in range(nodes):
+        i = int(index[s])
+        xt[i] = x[i] + coef[2, s] * k1[i] + coef[3, s] * (k2[i] - k1[i])
+    rhs(xt, k3, u, torque_ext, c, bal_x, bal_p)
+    for s in range(nodes):
+        i = int(index[s])
+        k3[i] -= lam[s] * (xt[i] - x[i])
+    for i in range(m):
+        xt[i] = x[i] + h * k3[i]
+    for s in range(nodes):
+        i = int(index[s])
+        xt[i] = x[i] + coef[4, s] * k1[i] + coef[5, s] * (k3[i] - k1[i])
+    rhs(xt, k4, u, torque_ext, c, bal_x, bal_p)
+    for s in range(nodes):
+        i = int(index[s])
+        k4[i] -= lam[s] * (xt[i] - x[i])
+        xt[i] = x[i] + coef[6, s] * k1[i] + coef[7, s] * (k2[i] + k3[i]) + coef[8, s] * k4[i]
+    for i in range(m):
+        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    for s in range(nodes):
+        i = int(index[s])
+        x[i] = xt[i]
+    _clamp_pressures(x, c)
+
+
+@njit(cache=True)
+def kink_state(x: FloatArray, c: KernelConstants) -> int:
+    """Bit mask of the side of every kink of the right-hand side that ``x`` lies on.
+
+    The kinks: end-stop contact and the end of the damping ramp at both stops, the spool at
+    its travel limits, the supply accumulator empty (gas below its precharge), and the supply
+    and port reliefs open. A step whose end lies on another side than its start crossed one.
+    """
+    stroke, _ = linkage(x[THETA], c)
+    d = c.stop_damping_depth
+    n = c.segments
+    ps = x[SUPPLY]
+    bits = 0
+    bits |= 1 if stroke > c.stroke else 0
+    bits |= 2 if stroke > c.stroke + d else 0
+    bits |= 4 if stroke < 0.0 else 0
+    bits |= 8 if stroke < -d else 0
+    bits |= 16 if x[SPOOL] > 1.0 else 0
+    bits |= 32 if x[SPOOL] < -1.0 else 0
+    bits |= 64 if c.acc_enabled > 0.5 and ps + c.atmospheric <= c.acc_precharge else 0
+    bits |= 128 if ps > c.relief_crack else 0
+    bits |= 256 if x[LINE_A] > c.port_relief_crack else 0
+    bits |= 512 if x[LINE_A + 2 * n + 1] > c.port_relief_crack else 0
+    return bits
+
+
+@njit(cache=True)
+def exponential_sample(x: FloatArray, u: float, torque_ext: float, steps: int, h: float,
+                       refine: int, c: KernelConstants, bal_x: FloatArray, bal_p: FloatArray,
+                       work: FloatArray, coef: FloatArray) -> None:
+    """Advance ``x`` in place by ``steps`` :func:`exponential_step` of ``h`` [s], inputs held.
+
+    A step that crosses a kink (:func:`kink_state` differs between its start and its end) is
+    taken again from its start as ``refine`` steps of ``h / refine``: the crossing then costs
+    the error of a step ``refine`` times shorter. Deterministic: the same state and inputs
+    give the same refinements.
+
+    Args:
+        x: State vector, updated in place.
+        u: Valve command [V] (zero-order hold over the interval).
+        torque_ext: External torque [N·m] (held).
+        steps: Number of steps.
+        h: Step size [s].
+        refine: Steps that a kink-crossing step is split into (1: no refinement).
+        c: Kernel constants.
+        bal_x: Balancing table stroke grid [m].
+        bal_p: Balancing table pressures [Pa].
+        work: Scratch of shape (6, len(x)).
+        coef: Scratch of shape (9, STIFF_NODES).
+    """
+    start = work[5]
+    m = x.shape[0]
+    before = kink_state(x, c)
+    for _ in range(steps):
+        for i in range(m):
+            start[i] = x[i]
+        exponential_step(x, u, torque_ext, h, c, bal_x, bal_p, work, coef)
+        after = kink_state(x, c)
+        if refine > 1 and after != before:
+            for i in range(m):
+                x[i] = start[i]
+            for _ in range(refine):
+                exponential_step(x, u, torque_ext, h / refine, c, bal_x, bal_p, work, coef)
+            after = kink_state(x, c)
+        before = after

@@ -162,6 +162,9 @@ class Cylinder:
     stop_stiffness: float = spec(2e8, 'N/m', (1e5, 1e11), 'estimate', 'End-stop stiffness')
     stop_damping: float = spec(1e5, 'N*s/m', (0.0, 1e8), 'estimate',
                                'End-stop damping (acts only while penetrating)')
+    stop_damping_depth: float = spec(1e-4, 'm', (1e-7, 1e-2), 'estimate',
+                                     'Penetration over which the end-stop damping builds up '
+                                     'from zero (keeps the contact force continuous at impact)')
 
     def validate(self, prefix: str) -> None:
         """Check the annulus is smaller than the piston."""
@@ -252,10 +255,18 @@ class Sensors:
 
 @dataclasses.dataclass(frozen=True)
 class Integration:
-    """Fixed-step integration inside each sample."""
+    """Fixed-step integration inside each sample (the scheme: :mod:`barrel_ros.core.rig.kernel`)."""
 
-    substeps: int = spec(8, '1', (1, 200), 'designed',
-                         'RK4 steps per sample (8 → 0.25 ms at Ts = 2 ms)', integer=True)
+    substeps: int = spec(10, '1', (1, 200), 'designed',
+                         'Integration steps per sample (10 → 0.2 ms at Ts = 2 ms)', integer=True)
+    exponential: int = spec(1, '1', (0, 1), 'designed',
+                            'Exponential RK4 (ETDRK4-B) on the stiff supply and valve-port '
+                            'pressure nodes (1) or classical RK4 throughout (0)', integer=True)
+    kink_refinement: int = spec(8, '1', (1, 64), 'designed',
+                                'Shorter steps that the exponential scheme retakes a step as '
+                                'when it crosses a kink of the model (end-stop contact, spool '
+                                'limit, accumulator empty, relief opening); 1 = never',
+                                integer=True)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -13,7 +13,8 @@ Model (``plant_model.md`` §4; parameters in :mod:`barrel_ros.core.rig.params`):
 * **Supply**: fixed-displacement pump with leakage, relief valve, optional gas accumulator;
   port (shock) reliefs from each valve port to tank cap the rod-side intensification.
 * **I/O**: each :meth:`RigEmulator.step` holds the command over one sample period (ZOH) after a
-  configurable delay of whole samples, integrates with fixed-step RK4 sub-steps, and returns the
+  configurable delay of whole samples, integrates with fixed sub-steps (exponential RK4 on the
+  stiff pressure nodes, :mod:`barrel_ros.core.rig.kernel`), and returns the
   encoder count and the two sensed port pressures at the end of the period.
 
 Pressures are gauge [Pa]; add atmospheric pressure for absolute values.
@@ -141,6 +142,7 @@ def kernel_constants(params: RigParameters) -> KernelConstants:
         fric_breakaway=cyl.breakaway_ratio, fric_stribeck=cyl.stribeck_velocity,
         fric_viscous=cyl.viscous_friction, fric_smoothing=cyl.friction_smoothing,
         stop_stiffness=cyl.stop_stiffness, stop_damping=cyl.stop_damping,
+        stop_damping_depth=cyl.stop_damping_depth,
         wall_modulus_cyl=cyl.wall_modulus,
         liquid_modulus=oil.bulk_modulus, air_fraction=oil.air_fraction,
         air_polytropic=oil.air_polytropic, atmospheric=oil.atmospheric,
@@ -184,12 +186,15 @@ class RigEmulator:
             table.pressure)
         self.sample_period = params.sensors.sample_period
         self.substeps = params.integration.substeps
+        self.exponential = bool(params.integration.exponential)
+        self.kink_refinement = params.integration.kink_refinement
         self.encoder = Encoder(params.sensors.encoder_bits)
         self.seed = seed
         size = kernel.state_size(params.hose.segments)
         self._x: FloatArray = np.zeros(size)
         self._dx: FloatArray = np.zeros(size)
-        self._work: FloatArray = np.zeros((5, size))
+        self._work: FloatArray = np.zeros((6, size))
+        self._coef: FloatArray = np.zeros((9, kernel.STIFF_NODES))
         self._pending: collections.deque[float] = collections.deque()
         self._index = 0
         self._applied = 0.0
@@ -251,17 +256,21 @@ class RigEmulator:
     def warm_up(self) -> None:
         """Compile the compiled kernel now (or load it from numba's cache), changing nothing.
 
-        numba compiles :func:`kernel.rk4_sample` at its first call: about 0.7 s (12 ms from a
-        warm cache), far more than a sample period. Call this before sample 0 (the plant node
-        does, before it reports ready) so that no sample pays for it. It integrates one
-        sample on scratch copies of the state; the emulator's state, command queue, index and
-        noise generator are untouched.
+        numba compiles :func:`kernel.exponential_sample` and :func:`kernel.rk4_sample` at their
+        first call: about 0.7 s each (12 ms from a warm cache), far more than a sample period.
+        Call this before sample 0 (the plant node does, before it reports ready) so that no
+        sample pays for it. It integrates one sample with each scheme on scratch copies of the
+        state; the emulator's state, command queue, index and noise generator are untouched.
         """
         x = self._x.copy()
         work = np.zeros_like(self._work)
+        coef = np.zeros_like(self._coef)
         h = self.sample_period / self.substeps
         kernel.rk4_sample(x, self._applied, 0.0, self.substeps, h, self.constants,
                           self._bal_x, self._bal_p, work)
+        x = self._x.copy()
+        kernel.exponential_sample(x, self._applied, 0.0, self.substeps, h, self.kink_refinement,
+                                  self.constants, self._bal_x, self._bal_p, work, coef)
         kernel.rhs(x, np.zeros_like(self._dx), self._applied, 0.0, self.constants,
                    self._bal_x, self._bal_p)
         stroke, _ = kernel.linkage(float(x[kernel.THETA]), self.constants)
@@ -285,13 +294,22 @@ class RigEmulator:
             raise SignalError(msg)
         self._pending.append(command)
         applied = self._pending.popleft()
-        h = self.sample_period / self.substeps
-        kernel.rk4_sample(self._x, applied, torque_ext, self.substeps, h, self.constants,
-                          self._bal_x, self._bal_p, self._work)
+        self._integrate(applied, torque_ext)
         self._applied = applied
         self._torque_ext = torque_ext
         self._index += 1
         return self._measure()
+
+    def _integrate(self, command: float, torque_ext: float) -> None:
+        """Advance the state over one sample period with the configured scheme."""
+        h = self.sample_period / self.substeps
+        if self.exponential:
+            kernel.exponential_sample(self._x, command, torque_ext, self.substeps, h,
+                                      self.kink_refinement, self.constants, self._bal_x,
+                                      self._bal_p, self._work, self._coef)
+        else:
+            kernel.rk4_sample(self._x, command, torque_ext, self.substeps, h, self.constants,
+                              self._bal_x, self._bal_p, self._work)
 
     def _measure(self) -> Measurement:
         x = self._x
