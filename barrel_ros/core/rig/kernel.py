@@ -619,15 +619,26 @@ def exponential_sample(x: FloatArray, u: float, torque_ext: float, steps: int, h
     start = work[5]
     m = x.shape[0]
     before = kink_state(x, c)
-    for _ in range(steps):
-        for i in range(m):
-            start[i] = x[i]
-        exponential_step(x, u, torque_ext, h, c, bal_x, bal_p, work, coef)
+    done = 0
+    fine_left = 0  # short steps still to take of a refined step
+    while done < steps:
+        # one call site of the step (each would be compiled and inlined on its own)
+        if fine_left == 0:
+            for i in range(m):
+                start[i] = x[i]
+        exponential_step(x, u, torque_ext, h if fine_left == 0 else h / refine, c, bal_x,
+                         bal_p, work, coef)
+        if fine_left > 0:
+            fine_left -= 1
+            if fine_left == 0:
+                before = kink_state(x, c)
+                done += 1
+            continue
         after = kink_state(x, c)
         if refine > 1 and after != before:
             for i in range(m):
                 x[i] = start[i]
-            for _ in range(refine):
-                exponential_step(x, u, torque_ext, h / refine, c, bal_x, bal_p, work, coef)
-            after = kink_state(x, c)
+            fine_left = refine
+            continue
         before = after
+        done += 1

@@ -256,21 +256,16 @@ class RigEmulator:
     def warm_up(self) -> None:
         """Compile the compiled kernel now (or load it from numba's cache), changing nothing.
 
-        numba compiles :func:`kernel.exponential_sample` and :func:`kernel.rk4_sample` at their
-        first call: about 0.7 s each (12 ms from a warm cache), far more than a sample period.
-        Call this before sample 0 (the plant node does, before it reports ready) so that no
-        sample pays for it. It integrates one sample with each scheme on scratch copies of the
-        state; the emulator's state, command queue, index and noise generator are untouched.
+        numba compiles the integrator (:func:`kernel.exponential_sample`, or
+        :func:`kernel.rk4_sample` with ``integration.exponential: 0``) at its first call: about
+        0.7 s (12 ms from a warm cache), far more than a sample period. Call this before sample 0
+        (the plant node does, before it reports ready) so that no sample pays for it. It
+        integrates one sample on scratch copies of the state; the emulator's state, command
+        queue, index and noise generator are untouched.
         """
         x = self._x.copy()
-        work = np.zeros_like(self._work)
-        coef = np.zeros_like(self._coef)
-        h = self.sample_period / self.substeps
-        kernel.rk4_sample(x, self._applied, 0.0, self.substeps, h, self.constants,
-                          self._bal_x, self._bal_p, work)
-        x = self._x.copy()
-        kernel.exponential_sample(x, self._applied, 0.0, self.substeps, h, self.kink_refinement,
-                                  self.constants, self._bal_x, self._bal_p, work, coef)
+        self._integrate(x, self._applied, 0.0, np.zeros_like(self._work),
+                        np.zeros_like(self._coef))
         kernel.rhs(x, np.zeros_like(self._dx), self._applied, 0.0, self.constants,
                    self._bal_x, self._bal_p)
         stroke, _ = kernel.linkage(float(x[kernel.THETA]), self.constants)
@@ -294,22 +289,23 @@ class RigEmulator:
             raise SignalError(msg)
         self._pending.append(command)
         applied = self._pending.popleft()
-        self._integrate(applied, torque_ext)
+        self._integrate(self._x, applied, torque_ext, self._work, self._coef)
         self._applied = applied
         self._torque_ext = torque_ext
         self._index += 1
         return self._measure()
 
-    def _integrate(self, command: float, torque_ext: float) -> None:
-        """Advance the state over one sample period with the configured scheme."""
+    def _integrate(self, x: FloatArray, command: float, torque_ext: float, work: FloatArray,
+                   coef: FloatArray) -> None:
+        """Advance ``x`` in place over one sample period with the configured scheme."""
         h = self.sample_period / self.substeps
         if self.exponential:
-            kernel.exponential_sample(self._x, command, torque_ext, self.substeps, h,
+            kernel.exponential_sample(x, command, torque_ext, self.substeps, h,
                                       self.kink_refinement, self.constants, self._bal_x,
-                                      self._bal_p, self._work, self._coef)
+                                      self._bal_p, work, coef)
         else:
-            kernel.rk4_sample(self._x, command, torque_ext, self.substeps, h, self.constants,
-                              self._bal_x, self._bal_p, self._work)
+            kernel.rk4_sample(x, command, torque_ext, self.substeps, h, self.constants,
+                              self._bal_x, self._bal_p, work)
 
     def _measure(self) -> Measurement:
         x = self._x
