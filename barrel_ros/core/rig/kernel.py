@@ -4,7 +4,7 @@ The equations are those of ``plant_model.md`` section 4 (see :mod:`barrel_ros.co
 for the model summary). They are written once, as :func:`numba.njit` functions over a
 :class:`KernelConstants` named tuple, because plain Python cannot meet the 500 Hz budget: one
 2 ms sample needs 10 steps × 4 evaluations of a 23-state right-hand side (about 1.3 ms in
-CPython, about 35 µs compiled). Setting ``NUMBA_DISABLE_JIT=1`` runs the very same code as
+CPython, about 30 µs compiled). Setting ``NUMBA_DISABLE_JIT=1`` runs the very same code as
 ordinary Python (slow, but debuggable). ``fastmath`` is off, so results are bit-reproducible.
 
 Pressures are gauge [Pa] throughout; gas laws use absolute pressure (gauge + atmospheric).
@@ -46,7 +46,7 @@ conductances, computed analytically), integrates that decay exactly and everythi
 explicitly with Krogstad's exponential RK4 (ETDRK4-B). For every non-stiff state the formulas
 are exactly those of classical RK4; for a stiff node the exponential weights φ_k(hλ) replace
 RK4's 1/k!, so the node relaxes as it should at any hλ ≤ 0. Same four right-hand-side
-evaluations per step; the rates and weights add about 12 %. The default takes 10 steps per
+evaluations per step; the rates and weights add 10–15 %. The default takes 10 steps per
 sample rather than 8 for the hose line modes, which are not stiff but ring hard under a
 chattering command near tank pressure: there 8 steps leave 25 kPa of phase error at port A
 against the 128-step reference, 10 steps 7.5 kPa. A step that crosses a kink of the
@@ -169,10 +169,10 @@ def liquid_air_modulus(p: float, c: KernelConstants) -> float:
     pa = c.atmospheric
     pabs = max(p + pa, c.pressure_floor + pa)
     n = c.air_polytropic
-    ratio = math.pow(pa / pabs, 1.0 / n)
+    ratio = math.pow(pa / pabs, 1.0 / n)  # (p_atm/p)^(1/n): one power serves both terms
     num = 1.0 + c.air_fraction * ratio
-    den = 1.0 + c.air_fraction * c.liquid_modulus * math.pow(pa, 1.0 / n) / (
-        n * math.pow(pabs, (n + 1.0) / n))
+    # α·E·p_atm^(1/n) / (n·p^((n+1)/n)) = α·E·(p_atm/p)^(1/n) / (n·p)
+    den = 1.0 + c.air_fraction * c.liquid_modulus * ratio / (n * pabs)
     return c.liquid_modulus * num / den
 
 
