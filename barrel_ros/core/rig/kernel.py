@@ -36,9 +36,9 @@ still outside. Larger drops (a land passing real flow) soften the node
 (∂q/∂Δp ∝ 1/√Δp: λ ≈ −1.5e3 1/s at 3.5 MPa), which is why gentle runs never showed it. The
 supply node is slow while its accumulator holds gas (C ≈ 1.9e-10 m³/Pa) but becomes as stiff
 once the accumulator is empty (the line volume alone, 1.25e-13 m³/Pa). The other states are
-not stiff at h = 0.2 ms: the hose segments and chambers are joined by inertances (the 78/155
-Hz line modes, oscillatory), the spool is a 100 Hz lag, the barrel on its hydraulic spring
-rings at ~4 Hz and on an end stop at ~27 Hz.
+not stiff at h = 0.2 ms: the hose segments and chambers are joined by inertances (the 88/130
+Hz cap/rod line modes at 36° and their overtones, oscillatory), the spool is a 100 Hz lag,
+the barrel on its hydraulic spring rings at ~4 Hz and on an end stop at ~27 Hz.
 
 **The scheme** (:func:`exponential_sample`, the default): each step linearises the three stiff
 nodes on their own pressure only (:func:`stiff_rates`: the diagonal ∂ṗ/∂p from the orifice
