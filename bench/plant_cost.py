@@ -13,7 +13,8 @@ Accuracy, against classical RK4 at 128 sub-steps (the reference), on open-loop r
   from the run's initial angle (its run configuration: trajectory, seed); the emulator applies
   them through its own command delay, as in the recorded run.
 * ``bang_bang_end_stops``: ±10 V into both end stops with a dwell against the bottom one and a
-  cavitating rebound (:data:`barrel_ros.core.rig.accuracy.BANG_BANG`).
+  reversal at full speed that cavitates the cap side
+  (:data:`barrel_ros.core.rig.accuracy.BANG_BANG`).
 * ``bang_bang_supply_starved``: full-stroke bang-bang that empties the supply accumulator
   (outside the accuracy target: even the reference is not converged there; also compared with
   RK4 at 512 sub-steps).

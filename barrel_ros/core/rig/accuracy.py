@@ -27,9 +27,10 @@ REFERENCE_SUBSTEPS = 128
 #: Bang-bang schedule with end-stop impacts, from 36°: (command [V], duration [s]). Full
 #: extension into the top stop (the barrel bounces), full retraction into the bottom stop and a
 #: 1.7 s dwell pressed against it (the rod port then sits at the supply pressure, the stiffest
-#: state of the valve-port node), a short extension and back into the bottom stop. The rebound
-#: off the top stop cavitates the rod side (the pressure reaches the clamp). The extensions are
-#: short enough that the supply accumulator never empties (see :data:`SUPPLY_STARVED`).
+#: state of the valve-port node), a short extension and back into the bottom stop: reversed
+#: while the barrel still rises at full speed, the cap side cavitates (its port and chamber
+#: reach the clamp). The extensions are short enough that the supply accumulator never empties
+#: (see :data:`SUPPLY_STARVED`).
 BANG_BANG: tuple[tuple[float, float], ...] = ((10.0, 1.0), (-10.0, 4.5), (10.0, 0.5),
                                               (-10.0, 1.0))
 

@@ -81,14 +81,14 @@ def test_default_matches_the_fine_reference_on_bang_bang_with_end_stop_impacts(
     _assert_within_tolerance(open_loop_truth(params, 36.0 * DEG, commands), reference)
 
 
-def test_bang_bang_rebound_cavitates_the_rod_side(params: RigParameters) -> None:
+def test_bang_bang_reversal_at_full_speed_cavitates_the_cap_side(params: RigParameters) -> None:
     rig = RigEmulator(params)
     rig.reset(36.0 * DEG)
     lowest = math.inf
     for u in schedule_commands(BANG_BANG, params.sensors.sample_period):
         rig.step(u)
         t = rig.truth()
-        lowest = min(lowest, t.port_a, t.port_b, t.chamber_a, t.chamber_b)
+        lowest = min(lowest, t.port_a, t.chamber_a)
     # the clamp at −atmospheric + margin is reached, and never passed
     floor = -params.oil.atmospheric + params.oil.cavitation_margin
     assert lowest == pytest.approx(floor, abs=1.0)
