@@ -1,7 +1,8 @@
 """Re-simulate the rig open loop from a bag's recorded commands, window by window.
 
-The plant's own compiled sample step (:func:`barrel_ros.core.rig.kernel.rk4_sample`, RK4 with
-the rig file's sub-steps) advances the state under the command the valve held over each
+The plant's own compiled sample step (:func:`barrel_ros.core.rig.kernel.exponential_sample`,
+or :func:`~barrel_ros.core.rig.kernel.rk4_sample` with ``integration.exponential: 0``, with the
+rig file's sub-steps) advances the state under the command the valve held over each
 sample period: the command computed at sample k drives the interval k + d → k + d + 1, d =
 ``sensors.command_delay`` (the emulator's ZOH and delay queue, as in
 :meth:`~barrel_ros.core.rig.plant.RigEmulator.step`). No sensor noise is added.
@@ -47,15 +48,19 @@ CORRECTION_SCALES = np.array([1e-3, 1e-2, 1e5, 1e5])
 
 @njit(cache=True, nogil=True)
 def _simulate(states: FloatArray, starts: IntArray, lengths: IntArray, carry: BoolArray,
-              applied: FloatArray, steps: int, h: float, c: KernelConstants,
-              bal_x: FloatArray, bal_p: FloatArray, out: FloatArray) -> None:
+              applied: FloatArray, steps: int, h: float, exponential: bool, refine: int,
+              c: KernelConstants, bal_x: FloatArray, bal_p: FloatArray,
+              out: FloatArray) -> None:
     """Integrate each window from its initial state; write angle and port pressures to ``out``.
 
-    Row j + 1 of ``out`` is the state after the interval j → j + 1, driven by ``applied[j]``.
+    Row j + 1 of ``out`` is the state after the interval j → j + 1, driven by ``applied[j]``;
+    each interval is integrated as the plant does (``exponential``: :func:`kernel.
+    exponential_sample` with ``refine``, else :func:`kernel.rk4_sample`).
     """
     m = states.shape[1]
     x = np.zeros(m)
-    work = np.zeros((5, m))
+    work = np.zeros((6, m))
+    coef = np.zeros((9, kernel.STIFF_NODES))
     ob = kernel.LINE_A + 2 * c.segments + 1
     for w in range(states.shape[0]):
         spool = x[kernel.SPOOL]
@@ -69,7 +74,11 @@ def _simulate(states: FloatArray, starts: IntArray, lengths: IntArray, carry: Bo
             x[kernel.SUPPLY] = supply
         s = starts[w]
         for j in range(s, s + lengths[w]):
-            kernel.rk4_sample(x, applied[j], 0.0, steps, h, c, bal_x, bal_p, work)
+            if exponential:
+                kernel.exponential_sample(x, applied[j], 0.0, steps, h, refine, c, bal_x,
+                                          bal_p, work, coef)
+            else:
+                kernel.rk4_sample(x, applied[j], 0.0, steps, h, c, bal_x, bal_p, work)
             out[j + 1, 0] = x[kernel.THETA]
             out[j + 1, 1] = x[kernel.LINE_A]
             out[j + 1, 2] = x[ob]
@@ -232,6 +241,8 @@ class Resimulator:
             dtype=np.float64)
         self.steps = params.integration.substeps
         self.h = params.sensors.sample_period / self.steps
+        self.exponential = bool(params.integration.exponential)
+        self.refine = params.integration.kink_refinement
         self.measured = measured
         self.windows = windows
 
@@ -255,8 +266,8 @@ class Resimulator:
         out = np.full((size, 3), np.nan)
         w = self.windows
         _simulate(np.ascontiguousarray(states, dtype=np.float64), w.starts, w.lengths,
-                  w.carry, self.measured.applied, self.steps, self.h, c, self._bal_x,
-                  self._bal_p, out)
+                  w.carry, self.measured.applied, self.steps, self.h, self.exponential,
+                  self.refine, c, self._bal_x, self._bal_p, out)
         out[:, 1] += offsets[0]
         out[:, 2] += offsets[1]
         return out
