@@ -167,7 +167,7 @@ class PlantNode(SuiteNode):
         self._system_clock = not self.get_parameter('use_sim_time').value
         self.rig = RigEmulator(c.rig, seed=c.seed)
         # numba compiles (or loads from its cache) the kernel now, before the node reports
-        # ready: at the first step it took 0.7 s (12-50 ms from the cache), and the
+        # ready: at the first step it took seconds (about 20 ms from the cache), and the
         # controller's stale rule tripped at the start of runs
         self.rig.warm_up()
         self.ts = c.sample_period

@@ -257,8 +257,9 @@ class RigEmulator:
         """Compile the compiled kernel now (or load it from numba's cache), changing nothing.
 
         numba compiles the integrator (:func:`kernel.exponential_sample`, or
-        :func:`kernel.rk4_sample` with ``integration.exponential: 0``) at its first call: about
-        0.7 s (12 ms from a warm cache), far more than a sample period. Call this before sample 0
+        :func:`kernel.rk4_sample` with ``integration.exponential: 0``) at its first call: seconds
+        (3.7–6.5 s measured on a loaded machine; about 20 ms from numba's cache), far more than
+        a sample period. Call this before sample 0
         (the plant node does, before it reports ready) so that no sample pays for it. It
         integrates one sample on scratch copies of the state; the emulator's state, command
         queue, index and noise generator are untouched.
