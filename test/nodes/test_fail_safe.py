@@ -7,6 +7,13 @@ controller's stale rule). The bounds are safety bounds, far above the expected f
 a sample period for a signal, ``safety.stale_periods`` = 50 ms for a lost observer; before this
 work 224-695 ms and 497 ms) and far below what a real valve holding its last command may be
 allowed; the measured figures are in the closing note of issue 9.
+
+The lost peer: a process killed while it held the lock of a Fast DDS shared-memory port (it
+sends to its peers' ports hundreds of times a second) leaves the lock held, and every later
+send to that port waits 1 s inside the sender's publish: the controller's 0 V reached the rig
+1.3-7 s late (``bench/fail_safe_stall.py`` kills the observer holding the recorder's port lock
+on purpose). So the suite's processes send over UDP only, which the test checks first: no
+process of the run maps a Fast DDS shared-memory segment.
 """
 
 from __future__ import annotations
@@ -41,6 +48,12 @@ def node_pid(logs: Path, name: str) -> int:
     pids = [p for p in processes_mentioning(str(logs)) if holds(p)]
     assert len(pids) == 1, (name, pids)
     return pids[0]
+
+
+def shared_memory_segments(pid: int) -> set[str]:
+    """The Fast DDS shared-memory segments (``/dev/shm/fastrtps_*``) process ``pid`` maps."""
+    maps = Path(f'/proc/{pid}/maps').read_text().splitlines()
+    return {line.split()[-1] for line in maps if '/dev/shm/fastrtps_' in line}
 
 
 def first_zero_after(rig: dict[str, object], t_ns: int) -> float:
@@ -111,6 +124,10 @@ def test_a_killed_observer_puts_the_valve_at_zero_by_the_stale_rule(
     bag, rig_out, proc, rig = controlled_run(procs, ros_env, tmp_path, '--group', 'none')
     logs = Path(f'{bag}.logs')
     pid = node_pid(logs, 'observer')
+    # no lock a dead process could hold between the observer, the controller and the recorder
+    for name in ('observer', 'controller', 'recorder'):
+        assert not shared_memory_segments(node_pid(logs, name)), (
+            f'{name} sends through Fast DDS shared memory')
     t_cause = time.monotonic_ns()
     os.kill(pid, signal.SIGKILL)
     rc = proc.wait(timeout=90)
