@@ -10,8 +10,9 @@ SMC beats the paper's SMC on every row.
 Every seed given (default 0–4) is run, and for each the holds are reported (over the last half
 of each hold, on the true angle: max and mean |e|, the command's std, the port-B ripple std)
 with the moving rows, for the runs and for ``before``: the tuned SMC without its hold mode
-(``config/control_tuned.yaml`` with ``smc.hold_scale`` = 1, bit for bit the law before the hold
-mode; the PIVF before the tuned one is the ``paper`` PIVF).
+(``config/control_tuned.yaml`` with ``smc.hold_scale`` = 1 and ``smc.phi10_descending_scale``
+= 0, bit for bit the law before the hold mode and the per-direction φ10; the PIVF before the
+tuned one is the ``paper`` PIVF).
 
 Usage: python bench/paper_comparison.py [--seeds N ...] [--markdown docs/paper_comparison.md]
 """
@@ -65,10 +66,17 @@ HOLD_KEYS = (
 
 
 def before_preset(directory: Path) -> Path:
-    """Write the tuned preset with ``smc.hold_scale`` = 1 (no hold mode) into ``directory``."""
+    """Write the tuned preset without its hold mode and with one φ10 into ``directory``.
+
+    ``smc.hold_scale`` = 1 and ``smc.phi10_descending_scale`` = 0: the law before issue 11.
+    """
     text = preset_path('tuned').read_text()
-    lines = [line if not line.lstrip().startswith('hold_scale:') else
-             "  hold_scale: {value: 1.0, unit: '1', source: bench (the law before the hold mode)}"
+    old_law = {
+        'hold_scale:': "  hold_scale: {value: 1.0, unit: '1', source: bench (no hold mode)}",
+        'phi10_descending_scale:':
+            "  phi10_descending_scale: {value: 0.0, unit: '1', source: bench (one φ10)}",
+    }
+    lines = [next((new for key, new in old_law.items() if line.lstrip().startswith(key)), line)
              for line in text.splitlines()]
     lines = [line.replace('name: tuned', f'name: {BEFORE}') for line in lines]
     path = directory / f'control_{BEFORE}.yaml'
@@ -114,7 +122,8 @@ def per_seed_markdown(by_seed: dict[int, dict[str, Any]]) -> list[str]:
         '## Holds, every seed',
         '',
         'Over the last half of each hold, true angle. `smc/before` is the tuned SMC without '
-        'its hold mode (`smc.hold_scale` = 1: the law before it, bit for bit).',
+        'its hold mode and with one φ10 (`smc.hold_scale` = 1, `smc.phi10_descending_scale` = 0: '
+        'the law before them, bit for bit).',
         '',
         '| seed | run | ' + ' | '.join(title for _, title in HOLD_KEYS) + ' |',
         '|---|---|' + '---|' * len(HOLD_KEYS),

@@ -6,6 +6,7 @@
 #   ω0 = min(omega0_per_lambda·λ, largest ω0 with sd(ξ̂3) ≤ ε/noise_ratio, max_omega0_t/T)
 #   L = jerk_factor · max |x‴d| of the default trajectories (or jerk_bound if > 0)
 #   holds: ks, ksw × hold_scale once the reference has rested hold_delay (no 12 Hz hunting)
+#   descending command while moving: φ10 × phi10_descending_scale·(θ̇/u)↓/(θ̇/u)↑
 #   PIVF: kv = kv_scale/(θ̇/u) per direction from the valve/cylinder model at θ*
 preset:
   name: tuned
@@ -27,6 +28,9 @@ smc:
   # the reaching loop at ks + ksw/ε = 80 1/s (2·ω0) then hunts at ~12 Hz. ×1/6 → 13 1/s.
   hold_scale: {value: 0.1666667, unit: '1', source: 'designed (hold study, issue 11)'}
   hold_delay: {value: 1.0, unit: s, source: 'designed: the settling after a move keeps the full gains'}
+  # The valve moves the barrel ~2.7× slower per volt into the rod side (area ratio): while the
+  # reference moves, a negative command uses φ10·(θ̇/u)↓/(θ̇/u)↑ (as the PIVF's kv_descending).
+  phi10_descending_scale: {value: 1.0, unit: '1', source: 'designed (issue 11): the model per direction'}
 pivf:
   # The fair baseline: the paper's feedback (per encoder count; 2× kp oscillates) and the
   # velocity feed-forward from the model's velocity gain in each direction (the area ratio

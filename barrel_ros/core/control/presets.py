@@ -32,7 +32,9 @@ default) give the inputs of the rule below; :func:`derive_tuned` computes the ga
    oscillation limit); the velocity feed-forward is the inverse of the nominal model's steady
    velocity gain in each direction at θ*
    (:meth:`~barrel_ros.core.control.nominal.NominalPlant.velocity_gain`):
-   kv = kv_scale/(θ̇/u)↑, kv_descending = kv_scale/(θ̇/u)↓.
+   kv = kv_scale/(θ̇/u)↑, kv_descending = kv_scale/(θ̇/u)↓. The same ratio gives the SMC's
+   φ10_descending = phi10_descending_scale·φ10·(θ̇/u)↓/(θ̇/u)↑ (a negative command while the
+   reference moves, :mod:`~barrel_ros.core.control.smc`).
 
 The surface polynomial of every preset is checked with Routh; a non-Hurwitz one is an error
 unless ``preset.allow_non_hurwitz`` is true, in which case loading emits a
@@ -103,6 +105,8 @@ class SmcRule:
         max_loop_gain: Upper bound on (ks + ksw/ε)·T [1].
         hold_scale: Factor on ks and ksw in holds [1].
         hold_delay: Rest time of the reference before the hold gains apply [s].
+        phi10_descending_scale: φ10 while descending = scale·φ10·(θ̇/u)↓/(θ̇/u)↑ [1]
+            (0 = one φ10 in both directions).
     """
 
     surface_bandwidth: float = spec(20.0, 'rad/s', (0.01, 1000.0), 'control_design.md §3', 'λ')
@@ -118,6 +122,10 @@ class SmcRule:
     hold_scale: float = spec(1.0 / 6.0, '1', (0.01, 1.0), 'designed (hold study)',
                              'Factor on ks, ksw in holds')
     hold_delay: float = spec(1.0, 's', (0.0, 600.0), 'designed', 'Rest before the hold gains')
+    phi10_descending_scale: float = spec(
+        1.0, '1', (0.0, 100.0), 'designed (issue 11)',
+        'Scale on φ10·(θ̇/u)↓/(θ̇/u)↑ while descending (0 = one φ10)'
+    )
 
 
 @dataclass(frozen=True)
@@ -188,6 +196,7 @@ class TunedDerivation:
         epsilon: Boundary layer [rad/s²].
         phi1_nominal: φ1(θ*) of the nominal plant [rad/(s³·V)].
         phi10: Chosen φ10 [rad/(s³·V)].
+        phi10_descending: Chosen φ10 while descending [rad/(s³·V)] (0 = φ10).
         phi20: Chosen φ20 [rad/(s³·Pa)].
         omega_h: Hydraulic natural frequency ω_h(θ*) [rad/s].
         cv: Chosen c_v [1/s²].
@@ -220,6 +229,7 @@ class TunedDerivation:
     epsilon: float
     phi1_nominal: float
     phi10: float
+    phi10_descending: float
     phi20: float
     omega_h: float
     cv: float
@@ -526,9 +536,11 @@ def derive_tuned(
     jerk = o.jerk_bound if o.jerk_bound > 0.0 else default_jerk_bound()
     levant = o.jerk_factor * jerk
     up, down = pl.velocity_gain(theta, 1), pl.velocity_gain(theta, -1)
+    phi10 = r.phi10_scale * phi1
     return TunedDerivation(
         design_angle=theta, surface_bandwidth=lam, k0=lam**3, k1=3.0 * lam**2, k2=3.0 * lam,
-        ks=r.ks, ksw=r.ksw, epsilon=r.epsilon, phi1_nominal=phi1, phi10=r.phi10_scale * phi1,
+        ks=r.ks, ksw=r.ksw, epsilon=r.epsilon, phi1_nominal=phi1, phi10=phi10,
+        phi10_descending=r.phi10_descending_scale * phi10 * down / up,
         phi20=r.phi20_scale * pl.phi20(theta), omega_h=omega_h, cv=r.cv_scale * omega_h**2,
         loop_gain=loop, omega0_target=target, omega0_noise_cap=cap, omega0_step_cap=step_cap,
         omega0=omega0, sd_quantisation=sd_q, sd_pressure=sd_p, sd_xi3=sd, sd_limit=limit,
@@ -567,7 +579,8 @@ def tuned_params(
         ParameterError: If a derived gain falls outside its range (key ``smc.<gain> (derived)``).
     """
     smc = {'k0': d.k0, 'k1': d.k1, 'k2': d.k2, 'ks': d.ks, 'ksw': d.ksw, 'epsilon': d.epsilon,
-           'phi10': d.phi10, 'phi20': d.phi20, 'cv': d.cv, 'u_max': smc_rule.u_max,
+           'phi10': d.phi10, 'phi10_descending': d.phi10_descending, 'phi20': d.phi20,
+           'cv': d.cv, 'u_max': smc_rule.u_max,
            'hold_scale': smc_rule.hold_scale, 'hold_delay': smc_rule.hold_delay}
     obs = {'omega0': d.omega0, 'levant_gain': d.levant_gain, 'h1': obs_rule.h1,
            'h2': obs_rule.h2, 'h3': obs_rule.h3, 'ramp_time': obs_rule.ramp_time,
@@ -606,6 +619,8 @@ def describe(preset: ControllerPreset) -> str:
         f'ε={s.epsilon:.4g} rad/s² ({s.epsilon / _DEG:.4g}°/s²)',
         f'  SMC model    φ10={s.phi10:.4g} rad/(s³·V)  φ20={s.phi20:.4g} rad/(s³·Pa) '
         f'({s.phi20 * 1e6:.4g} per MPa)  c_v={s.cv:.4g} 1/s²  u_max={s.u_max:g} V',
+        (f'    φ10_descending={s.phi10_descending:.4g} rad/(s³·V) for u < 0 while the reference '
+         'moves' if s.phi10_descending > 0.0 else '    one φ10 in both directions'),
         f'    nominal φ1(θ*={theta / _DEG:.4g}°) = {phi1:.4g} rad/(s³·V): φ1/φ10 = '
         f'{phi1 / s.phi10:.3g}; loop gain (ks+ksw/ε)·T·φ1/φ10 = '
         f'{(s.ks + s.ksw / s.epsilon) * t * phi1 / s.phi10:.3g} (keep ≲ 0.5)',

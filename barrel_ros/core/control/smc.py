@@ -32,6 +32,15 @@ hunting). Scaling the reaching gains down moves the loop well below the ESO's ba
 surface (and so the integral action that holds the load) is unchanged. At each switch the
 integral is reset so that the reaching term, and so u, is continuous (bumpless transfer).
 
+**Direction** (the tuned preset; ``phi10_descending`` > 0): the valve's flow into the rod side
+(u < 0) moves the barrel ~2.7× slower per volt than into the cap side (the area ratio; the
+model's (θ̇/u)↓/(θ̇/u)↑, as for the PIVF's ``kv_descending``), so one φ10 from the ascending side
+makes the equivalent control ~2.7× too weak whenever the command is negative. While the
+reference moves, u = N/φ10_descending for N < 0 and N/φ10 for N ≥ 0 (N the bracket above):
+continuous in N, so no switching transient. In a rest of the reference the one φ10 is kept (the
+hold command is a small negative voltage; a 2.7× gain there would raise the hold's loop gain);
+at the change between rest and motion the integral is reset so that u is continuous.
+
 Units: k0 [1/s³], k1 [1/s²], k2 [1/s], ks [1/s] are angle-free; ksw [rad/s³], ε [rad/s²],
 φ10 [rad/(s³·V)], φ20 [rad/(s³·Pa)], c_v [1/s²].
 """
@@ -86,6 +95,8 @@ class SmcParams:
         u_max: Valve command limit [V].
         hold_scale: Factor on ks and ksw in holds [1] (1 = no hold mode, the paper's law).
         hold_delay: Time the reference must have been at rest before the hold gains apply [s].
+        phi10_descending: Nominal input gain for a descending command (u < 0) while the
+            reference moves [rad/(s³·V)]; 0 = φ10 in both directions (the paper's one gain).
     """
 
     k0: float = spec(8000.0, '1/s^3', (0.0, 1e9), 'designed: λ³, λ=20', 'Surface ∫e gain')
@@ -108,6 +119,10 @@ class SmcParams:
                              'Factor on the reaching gains ks, ksw in holds')
     hold_delay: float = spec(1.0, 's', (0.0, 600.0), 'designed',
                              'Rest time of the reference before the hold gains apply')
+    phi10_descending: float = spec(
+        0.0, 'rad/(s^3*V)', (0.0, 1e9), 'paper (0 = φ10, one gain)',
+        'Nominal input gain φ10 for u < 0 while the reference moves (0 = φ10)'
+    )
 
 
 def reaching(s: float, ks: float, ksw: float, epsilon: float) -> float:
@@ -177,7 +192,6 @@ class SlidingModeController:
                    'smc.k1, smc.k2 or pass allow_non_hurwitz=True')
             raise ParameterError('smc.k0', msg)
         self.sample_time = sample_time
-        self._inv_phi10 = 1.0 / p.phi10
         self.reset()
 
     @property
@@ -195,6 +209,7 @@ class SlidingModeController:
         self._integral = 0.0
         self._rest = 0
         self._holding = False
+        self._moving = False
 
     def retune(self, params: SmcParams) -> None:
         """Use ``params`` from the next :meth:`update` on, keeping the integral.
@@ -203,7 +218,6 @@ class SlidingModeController:
         ranges, Hurwitz surface, loop-gain bound); call it between samples only.
         """
         self.params = params
-        self._inv_phi10 = 1.0 / params.phi10
 
     def _gains(self, holding: bool) -> tuple[float, float]:
         p = self.params
@@ -216,7 +230,29 @@ class SlidingModeController:
         ks, ksw = self._gains(self._holding)
         s = p.k0 * integral + p.k1 * e + p.k2 * ed + edd
         num = ff - p.k0 * e - p.k1 * ed - p.k2 * edd - ks * s - ksw * s / (abs(s) + p.epsilon)
-        return num * self._inv_phi10, s
+        return num / self._phi10_of(num), s
+
+    def _phi10_of(self, num: float) -> float:
+        """φ10 for a numerator ``num`` of the law: φ10_descending for a descending command."""
+        p = self.params
+        if self._moving and num < 0.0 and p.phi10_descending > 0.0:
+            return p.phi10_descending
+        return p.phi10
+
+    def _direction(self, ref: Reference, e: float, ed: float, edd: float, ff: float) -> None:
+        """Allow φ10_descending while the reference moves; keep u continuous (bumpless)."""
+        p = self.params
+        moving = not (ref.velocity == 0.0 and ref.acceleration == 0.0 and ref.jerk == 0.0)
+        if moving == self._moving:
+            return
+        u_old, _ = self._law(e, ed, edd, self._integral, ff)
+        self._moving = moving
+        phi = p.phi10_descending if moving and u_old < 0.0 and p.phi10_descending > 0.0 \
+            else p.phi10
+        if p.k0 > 0.0 and p.ks > 0.0 and p.phi10_descending > 0.0:
+            r = ff - p.k0 * e - p.k1 * ed - p.k2 * edd - phi * u_old
+            target = reaching_inverse(r, *self._gains(self._holding), p.epsilon)
+            self._integral = (target - p.k1 * e - p.k2 * ed - edd) / p.k0
 
     def _switch(self, ref: Reference, e: float, ed: float, edd: float) -> None:
         """Enter or leave the hold mode; keep the reaching term continuous (bumpless)."""
@@ -261,6 +297,7 @@ class SlidingModeController:
                    'check the reference, the estimate and the pressures')
             raise SignalError(msg)
         self._switch(ref, e, ed, edd)
+        self._direction(ref, e, ed, edd, ff)
         trial = self._integral + self.sample_time * e
         u, s = self._law(e, ed, edd, trial, ff)
         if not (math.isfinite(u) and math.isfinite(s) and math.isfinite(trial)):

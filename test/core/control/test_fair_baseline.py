@@ -70,3 +70,17 @@ def test_tuned_smc_settles_in_holds_instead_of_hunting(seed):
     assert s.hold_u_std_after_descent <= 0.1
     assert s.steady_max_after_ascent <= 0.03
     assert s.steady_max_after_descent <= 0.03
+
+
+def test_tuned_smc_descends_with_the_models_descending_input_gain():
+    preset = load_preset('tuned')
+    ratio = (preset.derivation.velocity_gain_descending
+             / preset.derivation.velocity_gain_ascending)
+    assert preset.smc.phi10_descending == pytest.approx(preset.smc.phi10 * ratio)
+    ptp, sine = summary('ptp', 'smc', 'tuned'), summary('sine', 'smc', 'tuned')
+    # One φ10 (the ascending side's) left the equivalent control ~2.7× too weak descending:
+    # descending max 1.73–1.87° over seeds 0–4, sine −0.084/+0.094°, ascending 0.044° (seed 0).
+    assert ptp.descending_max < 1.5
+    assert ptp.ascending_max < 0.044
+    assert sine.error_min > -0.084
+    assert sine.error_max < 0.094

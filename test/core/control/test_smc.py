@@ -179,3 +179,38 @@ def test_hold_mode_switches_without_a_bump_in_the_command():
     moving = ctrl.update(Reference(0.5, 1e-3, 0.0, 0.0), est, 1e6, 5e6).u
     assert not ctrl.holding
     assert abs(moving - outs[-1]) < 0.05  # the feed-forward of 1 mrad/s, no bump
+
+
+def test_a_negative_command_while_moving_uses_the_descending_input_gain():
+    # ksw = 0: the law is linear in e, so a change of e changes u by ΔN/φ exactly.
+    linear = SmcParams(ksw=0.0)
+    one = SlidingModeController(linear, sample_time=T)
+    per_direction = SlidingModeController(
+        SmcParams(ksw=0.0, phi10_descending=GAINS.phi10 / 2.7), sample_time=T)
+    moving_down = ref(0.5, -0.1)
+
+    def change(ctrl, e1, e2):
+        ctrl.reset()
+        ctrl.update(moving_down, est(0.5 + e1, -0.1), 0.0, 0.0)  # the start of the motion
+        u1 = ctrl.update(moving_down, est(0.5 + e1, -0.1), 0.0, 0.0).u
+        u2 = ctrl.update(moving_down, est(0.5 + e2, -0.1), 0.0, 0.0).u
+        return u1, u2 - u1
+
+    u_one, du_one = change(one, 1e-3, 2e-3)  # above the reference: a negative command
+    u_two, du_two = change(per_direction, 1e-3, 2e-3)
+    assert u_one < 0.0
+    assert u_two < 0.0
+    assert du_two == pytest.approx(2.7 * du_one)
+    # well below it, a positive command: φ10 in both
+    u_up, du_up = change(per_direction, -1e-2, -2e-2)
+    assert u_up > 0.0
+    assert du_up == pytest.approx(change(one, -1e-2, -2e-2)[1])
+
+
+def test_the_descending_input_gain_starts_without_a_bump_when_the_reference_moves():
+    ctrl = SlidingModeController(SmcParams(phi10_descending=GAINS.phi10 / 2.7), sample_time=T)
+    above = est(0.5 + 1e-4)
+    outs = [ctrl.update(ref(0.5), above, 0.0, 0.0).u for _ in range(5)]
+    assert outs[-1] < 0.0  # a negative hold command: at rest, the one φ10
+    start = ctrl.update(ref(0.5, -1e-4), above, 0.0, 0.0).u
+    assert abs(start - outs[-1]) < 0.01  # not ×2.7
