@@ -27,7 +27,18 @@ smc:
   # In holds a one-count encoder step (0.022°) rings through the ESO into s (~1 rad/s², 3ε);
   # the reaching loop at ks + ksw/ε = 80 1/s (2·ω0) then hunts at ~12 Hz. ×1/6 → 13 1/s.
   hold_scale: {value: 0.1666667, unit: '1', source: 'designed (hold study, issue 11)'}
-  hold_delay: {value: 1.0, unit: s, source: 'designed: the settling after a move keeps the full gains'}
+  # Issue 11: two hold stages. Stage 1 (after hold_delay, ×hold_scale reached over hold_ramp)
+  # settles; 0.5 s enters before the full-gain 12 Hz hunting that 1 s let start. Port B follows
+  # the level of u at ~10 MPa/V, so the holds need u quiet to ~0.01 V: the quiet stage (after
+  # quiet_delay, once |e| is inside the dead zone) starts from the stage-1 command's mean,
+  # drops the rate terms (ESO ringing at each count step), has a dead zone of half a count on e
+  # (the reference lies between counts, so e is never 0) and ×quiet_scale reaching gains.
+  hold_delay: {value: 0.5, unit: s, source: 'designed (issue 11): before the full-gain hunting'}
+  hold_ramp: {value: 0.3, unit: s, source: 'designed (issue 11)'}
+  quiet_scale: {value: 0.05, unit: '1', source: 'designed (issue 11)'}
+  quiet_delay: {value: 0.5, unit: s, source: 'designed (issue 11)'}
+  quiet_dead_zone: {value: 0.5, unit: count, source: 'designed: the reference lies between counts'}
+  quiet_entry_tau: {value: 0.6, unit: s, source: 'designed (hold study)'}
   # The valve moves the barrel ~2.7× slower per volt into the rod side (area ratio): while the
   # reference moves, a negative command uses φ10·(θ̇/u)↓/(θ̇/u)↑ (as the PIVF's kv_descending).
   phi10_descending_scale: {value: 1.0, unit: '1', source: 'designed (issue 11): the model per direction'}

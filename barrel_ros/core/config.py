@@ -69,6 +69,7 @@ UNIT_CONVERSIONS: dict[str, tuple[str, float]] = {
     'V*s/deg': ('V*s/rad', 180.0 / math.pi),
     'rad/(s^3*MPa)': ('rad/(s^3*Pa)', 1e-6),
     'deg/(s^3*V)': ('rad/(s^3*V)', math.pi / 180.0),
+    'count': ('rad', 2.0 * math.pi / 16384.0),
     'V/count': ('V/rad', 16384.0 / (2.0 * math.pi)),
     'V/(count*s)': ('V/(rad*s)', 16384.0 / (2.0 * math.pi)),
     'V*s/count': ('V*s/rad', 16384.0 / (2.0 * math.pi)),

@@ -24,10 +24,12 @@ default) give the inputs of the rule below; :func:`derive_tuned` computes the ga
    stays ≤ ε/noise_ratio.
 5. L = jerk_factor·J*, with J* the largest |x‴d| of the default ptp, sine and multisine
    trajectories (or the given ``jerk_bound``).
-6. Holds: hold_scale and hold_delay are inputs (the reaching gains ks, ksw are scaled by
-   hold_scale once the reference has rested hold_delay; why: :mod:`~barrel_ros.core.control.smc`).
-   1/6 puts the hold's reaching rate (ks + ksw/ε)·hold_scale at 13 1/s, a third of ω0, so a
-   one-count encoder step no longer rings the loop (12 Hz hunting before).
+6. Holds: hold_scale, hold_delay, hold_ramp and the quiet stage's quiet_scale, quiet_delay,
+   quiet_dead_zone, quiet_entry_tau are inputs (the reaching gains ks, ksw are scaled by
+   hold_scale once the reference has rested hold_delay, then a quiet stage; why:
+   :mod:`~barrel_ros.core.control.smc`). 1/6 puts the hold's reaching rate
+   (ks + ksw/ε)·hold_scale at 13 1/s, a third of ω0, so a one-count encoder step no longer rings
+   the loop (12 Hz hunting before); the quiet stage keeps u steady to ~0.01 V (port-B ripple).
 7. PIVF (the fair baseline): kp, ki are inputs (the paper's, per count: kp is within 2× of the
    oscillation limit); the velocity feed-forward is the inverse of the nominal model's steady
    velocity gain in each direction at θ*
@@ -105,6 +107,11 @@ class SmcRule:
         max_loop_gain: Upper bound on (ks + ksw/ε)·T [1].
         hold_scale: Factor on ks and ksw in holds [1].
         hold_delay: Rest time of the reference before the hold gains apply [s].
+        hold_ramp: Ramp time of ks, ksw to hold_scale at the hold entry [s].
+        quiet_scale: Factor on ks and ksw in the quiet hold stage [1] (1 = none).
+        quiet_delay: Time in the hold before the quiet stage may begin [s].
+        quiet_dead_zone: Dead zone on e in the quiet stage (and its entry window) [rad].
+        quiet_entry_tau: Time constant of the hold-command mean the quiet stage starts from [s].
         phi10_descending_scale: φ10 while descending = scale·φ10·(θ̇/u)↓/(θ̇/u)↑ [1]
             (0 = one φ10 in both directions).
     """
@@ -121,7 +128,18 @@ class SmcRule:
     max_loop_gain: float = spec(0.5, '1', (0.01, 2.0), 'designed', 'Bound on (ks+ksw/ε)·T')
     hold_scale: float = spec(1.0 / 6.0, '1', (0.01, 1.0), 'designed (hold study)',
                              'Factor on ks, ksw in holds')
-    hold_delay: float = spec(1.0, 's', (0.0, 600.0), 'designed', 'Rest before the hold gains')
+    hold_delay: float = spec(0.5, 's', (0.0, 600.0), 'designed (issue 11)',
+                             'Rest before the hold gains')
+    hold_ramp: float = spec(0.3, 's', (0.0, 60.0), 'designed (issue 11)',
+                            'Ramp of ks, ksw to hold_scale')
+    quiet_scale: float = spec(0.05, '1', (0.001, 1.0), 'designed (issue 11)',
+                              'Factor on ks, ksw in the quiet stage (1 = none)')
+    quiet_delay: float = spec(0.5, 's', (0.0, 600.0), 'designed (issue 11)',
+                              'Hold time before the quiet stage')
+    quiet_dead_zone: float = spec(math.pi / 16384.0, 'rad', (0.0, 0.01),
+                                  'designed: half a 14-bit count', 'Quiet stage dead zone on e')
+    quiet_entry_tau: float = spec(0.6, 's', (0.001, 60.0), 'designed (hold study)',
+                                  'Mean of the hold command the quiet stage starts from')
     phi10_descending_scale: float = spec(
         1.0, '1', (0.0, 100.0), 'designed (issue 11)',
         'Scale on φ10·(θ̇/u)↓/(θ̇/u)↑ while descending (0 = one φ10)'
@@ -581,7 +599,10 @@ def tuned_params(
     smc = {'k0': d.k0, 'k1': d.k1, 'k2': d.k2, 'ks': d.ks, 'ksw': d.ksw, 'epsilon': d.epsilon,
            'phi10': d.phi10, 'phi10_descending': d.phi10_descending, 'phi20': d.phi20,
            'cv': d.cv, 'u_max': smc_rule.u_max,
-           'hold_scale': smc_rule.hold_scale, 'hold_delay': smc_rule.hold_delay}
+           'hold_scale': smc_rule.hold_scale, 'hold_delay': smc_rule.hold_delay,
+           'hold_ramp': smc_rule.hold_ramp, 'quiet_scale': smc_rule.quiet_scale,
+           'quiet_delay': smc_rule.quiet_delay, 'quiet_dead_zone': smc_rule.quiet_dead_zone,
+           'quiet_entry_tau': smc_rule.quiet_entry_tau}
     obs = {'omega0': d.omega0, 'levant_gain': d.levant_gain, 'h1': obs_rule.h1,
            'h2': obs_rule.h2, 'h3': obs_rule.h3, 'ramp_time': obs_rule.ramp_time,
            'max_velocity': obs_rule.max_velocity, 'max_acceleration': obs_rule.max_acceleration,
@@ -627,6 +648,10 @@ def describe(preset: ControllerPreset) -> str:
         (f'  SMC holds    ks, ksw × {s.hold_scale:.4g} once the reference rests '
          f'{s.hold_delay:g} s (reaching rate {(s.ks + s.ksw / s.epsilon) * s.hold_scale:.3g} '
          '1/s)' if s.hold_scale < 1.0 else '  SMC holds    same gains as moving (no hold mode)'),
+        *([f'    quiet stage after {s.quiet_delay:g} s more, once |e| ≤ '
+           f'{s.quiet_dead_zone / count:.3g} count: dead zone on e, no rate terms, ks, ksw × '
+           f'{s.quiet_scale:g}, from the {s.quiet_entry_tau:g} s mean of u']
+          if s.hold_scale < 1.0 and s.quiet_scale < 1.0 else []),
         f'  PIVF kp={p.kp:.4g} V/rad ({p.kp * count:.4g} V/count, {p.kp * _DEG:.4g} V/°)  '
         f'ki={p.ki:.4g} V/(rad·s)  u_max={p.u_max:g} V',
         f'    kv={p.kv:.4g} V·s/rad ascending, kv_descending={p.kv_descending:.4g} V·s/rad '

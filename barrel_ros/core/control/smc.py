@@ -29,8 +29,20 @@ boundary layer ε, and the reaching loop (rate ks + ksw/ε = 80 1/s ≈ 12.7 Hz,
 ω0 and behind its lag, the 30 Hz pressure filter's and the command delay) rings at ~12 Hz, which
 moves the barrel over the next count: a 2–4 count limit cycle (the tuned preset's 11.7 Hz
 hunting). Scaling the reaching gains down moves the loop well below the ESO's bandwidth; the
-surface (and so the integral action that holds the load) is unchanged. At each switch the
-integral is reset so that the reaching term, and so u, is continuous (bumpless transfer).
+surface (and so the integral action that holds the load) is unchanged. The gains ramp to
+hold_scale over ``hold_ramp`` (0: a step); at each change the integral is reset so that the
+reaching term, and so u, is continuous (bumpless transfer).
+
+**Quiet hold stage** (``quiet_scale`` < 1): stage 1 still cycles between two counts (the
+reference lies between counts, so e is never 0 and the integral always ramps, ~0.3 V/s per
+count), and at rest the rod-side pressure follows the *level* of u at ~10 MPa/V: a port-B ripple
+≤ 0.1 MPa needs u steady to ~0.01 V. So once stage 1 has run ``quiet_delay`` and |e| is inside
+``quiet_dead_zone`` (half a count), a quiet stage takes over until the reference moves: a dead
+zone on e (the two counts either side of the reference give ~no error), no rate terms (ė, ë and
+c_v·ξ̂2 carry the ESO's ringing at each count step), reaching gains ×quiet_scale. It starts from
+the mean of the stage-1 command (low-pass ``quiet_entry_tau``, started from 0 V at the hold
+entry), not from its instantaneous value, which is mid-cycle; the integral is reset so that u
+starts there, and again so that u is continuous when the reference moves.
 
 **Direction** (the tuned preset; ``phi10_descending`` > 0): the valve's flow into the rod side
 (u < 0) moves the barrel ~2.7× slower per volt than into the cap side (the area ratio; the
@@ -95,6 +107,14 @@ class SmcParams:
         u_max: Valve command limit [V].
         hold_scale: Factor on ks and ksw in holds [1] (1 = no hold mode, the paper's law).
         hold_delay: Time the reference must have been at rest before the hold gains apply [s].
+        hold_ramp: Time over which ks, ksw ramp from full to hold_scale at the hold entry [s]
+            (0 = a step).
+        quiet_scale: Factor on ks and ksw in the quiet hold stage [1] (1 = no quiet stage).
+        quiet_delay: Time in the hold before the quiet stage may begin [s].
+        quiet_dead_zone: Dead zone on e in the quiet stage, and the window |e| must be in for
+            the stage to begin [rad].
+        quiet_entry_tau: Time constant of the mean of the hold command (filtered from 0 V at the
+            hold entry) that the quiet stage starts from [s].
         phi10_descending: Nominal input gain for a descending command (u < 0) while the
             reference moves [rad/(s³·V)]; 0 = φ10 in both directions (the paper's one gain).
     """
@@ -119,6 +139,18 @@ class SmcParams:
                              'Factor on the reaching gains ks, ksw in holds')
     hold_delay: float = spec(1.0, 's', (0.0, 600.0), 'designed',
                              'Rest time of the reference before the hold gains apply')
+    hold_ramp: float = spec(0.0, 's', (0.0, 60.0), 'designed (0 = a step)',
+                            'Time over which ks, ksw ramp down to hold_scale at the hold entry')
+    quiet_scale: float = spec(1.0, '1', (0.001, 1.0), 'paper (1 = no quiet stage)',
+                              'Factor on ks, ksw in the quiet hold stage (1 = no quiet stage)')
+    quiet_delay: float = spec(0.5, 's', (0.0, 600.0), 'designed',
+                              'Time in the hold before the quiet stage may begin')
+    quiet_dead_zone: float = spec(math.pi / 16384.0, 'rad', (0.0, 0.01),
+                                  'designed: half a 14-bit count',
+                                  'Dead zone on e in the quiet stage (also its entry window)')
+    quiet_entry_tau: float = spec(0.6, 's', (0.001, 60.0), 'designed (hold study)',
+                                  'Time constant of the hold command mean the quiet stage starts '
+                                  'from')
     phi10_descending: float = spec(
         0.0, 'rad/(s^3*V)', (0.0, 1e9), 'paper (0 = φ10, one gain)',
         'Nominal input gain φ10 for u < 0 while the reference moves (0 = φ10)'
@@ -192,6 +224,7 @@ class SlidingModeController:
                    'smc.k1, smc.k2 or pass allow_non_hurwitz=True')
             raise ParameterError('smc.k0', msg)
         self.sample_time = sample_time
+        self._set_inverse_gains()
         self.reset()
 
     @property
@@ -201,14 +234,21 @@ class SlidingModeController:
 
     @property
     def holding(self) -> bool:
-        """Whether the hold gains (``hold_scale``) are in use."""
-        return self._holding
+        """Whether a hold stage (``hold_scale`` or ``quiet_scale``) is in use."""
+        return self._stage > 0
+
+    @property
+    def quiet(self) -> bool:
+        """Whether the quiet hold stage (``quiet_scale``, dead zone, no rate terms) is in use."""
+        return self._stage == 2
 
     def reset(self) -> None:
         """Zero the integral and leave the hold mode."""
         self._integral = 0.0
         self._rest = 0
-        self._holding = False
+        self._stage = 0
+        self._scale = 1.0
+        self._mean = 0.0
         self._moving = False
 
     def retune(self, params: SmcParams) -> None:
@@ -218,57 +258,103 @@ class SlidingModeController:
         ranges, Hurwitz surface, loop-gain bound); call it between samples only.
         """
         self.params = params
+        self._set_inverse_gains()
 
-    def _gains(self, holding: bool) -> tuple[float, float]:
+    def _set_inverse_gains(self) -> None:
         p = self.params
-        return (p.ks * p.hold_scale, p.ksw * p.hold_scale) if holding else (p.ks, p.ksw)
+        self._inv_phi10 = 1.0 / p.phi10
+        self._inv_phi10_descending = 1.0 / p.phi10_descending if p.phi10_descending > 0.0 \
+            else self._inv_phi10
+
+    def _gains(self, stage: int) -> tuple[float, float]:
+        p = self.params
+        scale = (1.0, self._scale, p.quiet_scale)[stage]
+        return p.ks * scale, p.ksw * scale
+
+    def _terms(
+        self, stage: int, e: float, ed: float, edd: float, ff_static: float, ff_velocity: float
+    ) -> tuple[float, float, float, float]:
+        """The law's (e, ė, ë, feedforward) in ``stage``.
+
+        The quiet stage has a dead zone on e and no rate terms (ė, ë, c_v·ξ̂2), whose ESO
+        ringing at each encoder-count step kicked u.
+        """
+        if stage != 2:
+            return e, ed, edd, ff_static + ff_velocity
+        w = self.params.quiet_dead_zone
+        return (e - w if e > w else e + w if e < -w else 0.0), 0.0, 0.0, ff_static
 
     def _law(
         self, e: float, ed: float, edd: float, integral: float, ff: float
     ) -> tuple[float, float]:
         p = self.params
-        ks, ksw = self._gains(self._holding)
+        ks, ksw = self._gains(self._stage)
         s = p.k0 * integral + p.k1 * e + p.k2 * ed + edd
         num = ff - p.k0 * e - p.k1 * ed - p.k2 * edd - ks * s - ksw * s / (abs(s) + p.epsilon)
-        return num / self._phi10_of(num), s
-
-    def _phi10_of(self, num: float) -> float:
-        """φ10 for a numerator ``num`` of the law: φ10_descending for a descending command."""
-        p = self.params
         if self._moving and num < 0.0 and p.phi10_descending > 0.0:
-            return p.phi10_descending
-        return p.phi10
+            return num * self._inv_phi10_descending, s
+        return num * self._inv_phi10, s
+
+    def _transfer(self, u: float, e: float, ed: float, edd: float, ff: float) -> None:
+        """Set the integral so that the law in the current state gives ``u`` (bumpless)."""
+        p = self.params
+        if not (p.k0 > 0.0 and p.ks > 0.0):
+            return
+        phi = p.phi10_descending if self._moving and u < 0.0 and p.phi10_descending > 0.0 \
+            else p.phi10
+        r = ff - p.k0 * e - p.k1 * ed - p.k2 * edd - phi * u
+        target = reaching_inverse(r, *self._gains(self._stage), p.epsilon)
+        self._integral = (target - p.k1 * e - p.k2 * ed - edd) / p.k0
 
     def _direction(self, ref: Reference, e: float, ed: float, edd: float, ff: float) -> None:
         """Allow φ10_descending while the reference moves; keep u continuous (bumpless)."""
-        p = self.params
         moving = not (ref.velocity == 0.0 and ref.acceleration == 0.0 and ref.jerk == 0.0)
         if moving == self._moving:
             return
         u_old, _ = self._law(e, ed, edd, self._integral, ff)
         self._moving = moving
-        phi = p.phi10_descending if moving and u_old < 0.0 and p.phi10_descending > 0.0 \
-            else p.phi10
-        if p.k0 > 0.0 and p.ks > 0.0 and p.phi10_descending > 0.0:
-            r = ff - p.k0 * e - p.k1 * ed - p.k2 * edd - phi * u_old
-            target = reaching_inverse(r, *self._gains(self._holding), p.epsilon)
-            self._integral = (target - p.k1 * e - p.k2 * ed - edd) / p.k0
+        if self.params.phi10_descending > 0.0:
+            self._transfer(u_old, e, ed, edd, ff)
 
-    def _switch(self, ref: Reference, e: float, ed: float, edd: float) -> None:
-        """Enter or leave the hold mode; keep the reaching term continuous (bumpless)."""
+    def _switch(
+        self, ref: Reference, e: float, ed: float, edd: float, ff_static: float,
+        ff_velocity: float,
+    ) -> None:
+        """Enter, ramp, or leave the hold stages; keep u continuous (bumpless)."""
         p = self.params
+        t = self.sample_time
         rest = ref.velocity == 0.0 and ref.acceleration == 0.0 and ref.jerk == 0.0
         self._rest = self._rest + 1 if rest else 0
-        holding = (p.hold_scale < 1.0 and rest
-                   and self._rest * self.sample_time >= p.hold_delay)
-        if holding == self._holding:
+        stage = int(p.hold_scale < 1.0 and rest and self._rest * t >= p.hold_delay)
+        if (stage and p.quiet_scale < 1.0 and self._rest * t >= p.hold_delay + p.quiet_delay
+                and (self._stage == 2 or abs(e) <= p.quiet_dead_zone)):
+            stage = 2
+        if stage == 1:
+            if self._stage != 1:
+                self._scale = 1.0
+            held = self._rest * t - p.hold_delay
+            frac = min(1.0, held / p.hold_ramp) if p.hold_ramp > 0.0 else 1.0
+            scale = 1.0 - (1.0 - p.hold_scale) * frac
+            if scale != self._scale and p.k0 > 0.0 and p.ks > 0.0:
+                # the reaching term continuous across the gain change
+                s = p.k0 * self._integral + p.k1 * e + p.k2 * ed + edd
+                r = reaching(s, p.ks * self._scale, p.ksw * self._scale, p.epsilon)
+                target = reaching_inverse(r, p.ks * scale, p.ksw * scale, p.epsilon)
+                self._integral += (target - s) / p.k0
+            self._scale = scale
+            if self._stage != 1:
+                self._stage = 1
+                self._mean = 0.0
+                return
+        if stage == self._stage:
             return
-        if p.k0 > 0.0 and p.ks > 0.0:
-            s = p.k0 * self._integral + p.k1 * e + p.k2 * ed + edd
-            r = reaching(s, *self._gains(self._holding), p.epsilon)
-            target = reaching_inverse(r, *self._gains(holding), p.epsilon)
-            self._integral += (target - s) / p.k0
-        self._holding = holding
+        if stage == 2:
+            u_old = self._mean
+        else:
+            te, ted, tedd, tff = self._terms(self._stage, e, ed, edd, ff_static, ff_velocity)
+            u_old, _ = self._law(te, ted, tedd, self._integral, tff)
+        self._stage = stage
+        self._transfer(u_old, *self._terms(stage, e, ed, edd, ff_static, ff_velocity))
 
     def update(self, ref: Reference, est: Estimate, p1: float, p2: float) -> ControlOutput:
         """Compute the valve command for one sample.
@@ -290,13 +376,16 @@ class SlidingModeController:
         ed = est.velocity - ref.velocity
         edd = est.acceleration - ref.acceleration
         p = self.params
-        ff = p.phi20 * (p1 - p2) + ref.jerk + p.cv * est.velocity
+        ff_static = p.phi20 * (p1 - p2) + ref.jerk
+        ff_velocity = p.cv * est.velocity
+        ff = ff_static + ff_velocity
         if not (math.isfinite(e) and math.isfinite(ed) and math.isfinite(edd)
                 and math.isfinite(ff)):
             msg = (f'SMC input is not finite (e={e}, ė={ed}, ë={edd}, feedforward={ff}); '
                    'check the reference, the estimate and the pressures')
             raise SignalError(msg)
-        self._switch(ref, e, ed, edd)
+        self._switch(ref, e, ed, edd, ff_static, ff_velocity)
+        e, ed, edd, ff = self._terms(self._stage, e, ed, edd, ff_static, ff_velocity)
         self._direction(ref, e, ed, edd, ff)
         trial = self._integral + self.sample_time * e
         u, s = self._law(e, ed, edd, trial, ff)
@@ -310,6 +399,9 @@ class SlidingModeController:
             u, s = self._law(e, ed, edd, self._integral, ff)
         else:
             self._integral = trial
+        if self._stage == 1 and p.quiet_scale < 1.0:
+            gain = self.sample_time / p.quiet_entry_tau
+            self._mean += gain * (max(-umax, min(umax, u)) - self._mean)
         if u > umax:
             return ControlOutput(umax, s, True, u)
         if u < -umax:

@@ -61,15 +61,19 @@ def test_tuned_pivf_beats_the_paper_pivf_on_the_moving_rows():
     assert sine_tuned.error_min > sine_paper.error_min
 
 
-@pytest.mark.parametrize('seed', [0, 4])
+@pytest.mark.parametrize('seed', [0, 3, 4])
 def test_tuned_smc_settles_in_holds_instead_of_hunting(seed):
     s = summary('ptp', 'smc', 'tuned', seed)
     # The law without its hold mode cycled 2–4 counts at ~12 Hz: u std 0.55–0.68 V, max |e|
-    # 0.05–0.09° over the last half of the holds.
+    # 0.05–0.09° over the last half of the holds. With one hold stage (×1/6 only) the integral
+    # still cycled between the two counts either side of the reference, and port B follows the
+    # level of u at ~10 MPa/V: 0.23–0.31 MPa. The quiet stage keeps it at ≤ 0.1 MPa.
     assert s.hold_u_std_after_ascent <= 0.1
     assert s.hold_u_std_after_descent <= 0.1
     assert s.steady_max_after_ascent <= 0.03
     assert s.steady_max_after_descent <= 0.03
+    assert s.hold_pressure_b_std_after_ascent <= 0.1
+    assert s.hold_pressure_b_std_after_descent <= 0.1
 
 
 def test_tuned_smc_descends_with_the_models_descending_input_gain():

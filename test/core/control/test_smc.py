@@ -214,3 +214,41 @@ def test_the_descending_input_gain_starts_without_a_bump_when_the_reference_move
     assert outs[-1] < 0.0  # a negative hold command: at rest, the one φ10
     start = ctrl.update(ref(0.5, -1e-4), above, 0.0, 0.0).u
     assert abs(start - outs[-1]) < 0.01  # not ×2.7
+
+
+def test_quiet_hold_stage_ignores_count_steps_and_ringing_inside_its_dead_zone():
+    count = 2.0 * math.pi / 16384.0
+    hold = {'hold_scale': 1.0 / 6.0, 'hold_delay': 0.01, 'quiet_delay': 0.01,
+            'quiet_dead_zone': 0.5 * count}
+    quiet = SlidingModeController(SmcParams(quiet_scale=0.05, **hold), sample_time=T)
+    plain = SlidingModeController(SmcParams(**hold), sample_time=T)
+    rest = ref(0.5)
+    for ctrl in (quiet, plain):
+        for _ in range(20):
+            ctrl.update(rest, est(0.5 + 0.3 * count), 1e6, 5e6)
+    assert quiet.quiet
+    assert not plain.quiet
+    # the barrel reads the counts either side of the reference; the ESO rings at each step
+    readings = [est(0.5 + (0.45 if k % 50 < 25 else -0.45) * count,
+                    0.01 * (-1) ** k, 0.3 * (-1) ** (k // 3)) for k in range(500)]
+    u_quiet = [quiet.update(rest, r, 1e6, 5e6).u for r in readings]
+    u_plain = [plain.update(rest, r, 1e6, 5e6).u for r in readings]
+    assert max(u_quiet) - min(u_quiet) < 1e-9
+    assert max(u_plain) - min(u_plain) > 0.05
+    moving = quiet.update(ref(0.5, 1e-3), readings[-1], 1e6, 5e6).u
+    assert not quiet.holding
+    assert abs(moving - u_quiet[-1]) < 0.05  # no bump when the reference moves
+
+
+def test_quiet_hold_stage_starts_from_the_mean_of_the_hold_command():
+    count = 2.0 * math.pi / 16384.0
+    ctrl = SlidingModeController(
+        SmcParams(hold_scale=1.0 / 6.0, hold_delay=0.0, quiet_scale=0.05, quiet_delay=0.2,
+                  quiet_dead_zone=0.5 * count, quiet_entry_tau=0.05), sample_time=T)
+    rest = ref(0.5)
+    outs = []
+    while not ctrl.quiet:
+        outs.append(ctrl.update(rest, est(0.5 + 0.2 * count), 1e6, 5e6).u)
+    entered = ctrl.update(rest, est(0.5 + 0.2 * count), 1e6, 5e6).u
+    tail = outs[-int(0.05 / T):]
+    assert min(tail) - 1e-3 <= entered <= max(tail) + 1e-3
