@@ -6,6 +6,7 @@
 #   ω0 = min(omega0_per_lambda·λ, largest ω0 with sd(ξ̂3) ≤ ε/noise_ratio, max_omega0_t/T)
 #   L = jerk_factor · max |x‴d| of the default trajectories (or jerk_bound if > 0)
 #   holds: ks, ksw × hold_scale once the reference has rested hold_delay (no 12 Hz hunting)
+#   descending command while moving: φ10 × phi10_descending_scale·(θ̇/u)↓/(θ̇/u)↑
 #   PIVF: kv = kv_scale/(θ̇/u) per direction from the valve/cylinder model at θ*
 preset:
   name: tuned
@@ -26,7 +27,21 @@ smc:
   # In holds a one-count encoder step (0.022°) rings through the ESO into s (~1 rad/s², 3ε);
   # the reaching loop at ks + ksw/ε = 80 1/s (2·ω0) then hunts at ~12 Hz. ×1/6 → 13 1/s.
   hold_scale: {value: 0.1666667, unit: '1', source: 'designed (hold study, issue 11)'}
-  hold_delay: {value: 1.0, unit: s, source: 'designed: the settling after a move keeps the full gains'}
+  # Issue 11: two hold stages. Stage 1 (after hold_delay, ×hold_scale reached over hold_ramp)
+  # settles; 0.5 s enters before the full-gain 12 Hz hunting that 1 s let start. Port B follows
+  # the level of u at ~10 MPa/V, so the holds need u quiet to ~0.01 V: the quiet stage (after
+  # quiet_delay, once |e| is inside the dead zone) starts from the stage-1 command's mean,
+  # drops the rate terms (ESO ringing at each count step), has a dead zone of half a count on e
+  # (the reference lies between counts, so e is never 0) and ×quiet_scale reaching gains.
+  hold_delay: {value: 0.5, unit: s, source: 'designed (issue 11): before the full-gain hunting'}
+  hold_ramp: {value: 0.3, unit: s, source: 'designed (issue 11)'}
+  quiet_scale: {value: 0.05, unit: '1', source: 'designed (issue 11)'}
+  quiet_delay: {value: 0.5, unit: s, source: 'designed (issue 11)'}
+  quiet_dead_zone: {value: 0.5, unit: count, source: 'designed: the reference lies between counts'}
+  quiet_entry_tau: {value: 0.6, unit: s, source: 'designed (hold study)'}
+  # The valve moves the barrel ~2.7× slower per volt into the rod side (area ratio): while the
+  # reference moves, a negative command uses φ10·(θ̇/u)↓/(θ̇/u)↑ (as the PIVF's kv_descending).
+  phi10_descending_scale: {value: 1.0, unit: '1', source: 'designed (issue 11): the model per direction'}
 pivf:
   # The fair baseline: the paper's feedback (per encoder count; 2× kp oscillates) and the
   # velocity feed-forward from the model's velocity gain in each direction (the area ratio

@@ -24,15 +24,19 @@ default) give the inputs of the rule below; :func:`derive_tuned` computes the ga
    stays ≤ ε/noise_ratio.
 5. L = jerk_factor·J*, with J* the largest |x‴d| of the default ptp, sine and multisine
    trajectories (or the given ``jerk_bound``).
-6. Holds: hold_scale and hold_delay are inputs (the reaching gains ks, ksw are scaled by
-   hold_scale once the reference has rested hold_delay; why: :mod:`~barrel_ros.core.control.smc`).
-   1/6 puts the hold's reaching rate (ks + ksw/ε)·hold_scale at 13 1/s, a third of ω0, so a
-   one-count encoder step no longer rings the loop (12 Hz hunting before).
+6. Holds: hold_scale, hold_delay, hold_ramp and the quiet stage's quiet_scale, quiet_delay,
+   quiet_dead_zone, quiet_entry_tau are inputs (the reaching gains ks, ksw are scaled by
+   hold_scale once the reference has rested hold_delay, then a quiet stage; why:
+   :mod:`~barrel_ros.core.control.smc`). 1/6 puts the hold's reaching rate
+   (ks + ksw/ε)·hold_scale at 13 1/s, a third of ω0, so a one-count encoder step no longer rings
+   the loop (12 Hz hunting before); the quiet stage keeps u steady to ~0.01 V (port-B ripple).
 7. PIVF (the fair baseline): kp, ki are inputs (the paper's, per count: kp is within 2× of the
    oscillation limit); the velocity feed-forward is the inverse of the nominal model's steady
    velocity gain in each direction at θ*
    (:meth:`~barrel_ros.core.control.nominal.NominalPlant.velocity_gain`):
-   kv = kv_scale/(θ̇/u)↑, kv_descending = kv_scale/(θ̇/u)↓.
+   kv = kv_scale/(θ̇/u)↑, kv_descending = kv_scale/(θ̇/u)↓. The same ratio gives the SMC's
+   φ10_descending = phi10_descending_scale·φ10·(θ̇/u)↓/(θ̇/u)↑ (a negative command while the
+   reference moves, :mod:`~barrel_ros.core.control.smc`).
 
 The surface polynomial of every preset is checked with Routh; a non-Hurwitz one is an error
 unless ``preset.allow_non_hurwitz`` is true, in which case loading emits a
@@ -103,6 +107,13 @@ class SmcRule:
         max_loop_gain: Upper bound on (ks + ksw/ε)·T [1].
         hold_scale: Factor on ks and ksw in holds [1].
         hold_delay: Rest time of the reference before the hold gains apply [s].
+        hold_ramp: Ramp time of ks, ksw to hold_scale at the hold entry [s].
+        quiet_scale: Factor on ks and ksw in the quiet hold stage [1] (1 = none).
+        quiet_delay: Time in the hold before the quiet stage may begin [s].
+        quiet_dead_zone: Dead zone on e in the quiet stage (and its entry window) [rad].
+        quiet_entry_tau: Time constant of the hold-command mean the quiet stage starts from [s].
+        phi10_descending_scale: φ10 while descending = scale·φ10·(θ̇/u)↓/(θ̇/u)↑ [1]
+            (0 = one φ10 in both directions).
     """
 
     surface_bandwidth: float = spec(20.0, 'rad/s', (0.01, 1000.0), 'control_design.md §3', 'λ')
@@ -117,7 +128,22 @@ class SmcRule:
     max_loop_gain: float = spec(0.5, '1', (0.01, 2.0), 'designed', 'Bound on (ks+ksw/ε)·T')
     hold_scale: float = spec(1.0 / 6.0, '1', (0.01, 1.0), 'designed (hold study)',
                              'Factor on ks, ksw in holds')
-    hold_delay: float = spec(1.0, 's', (0.0, 600.0), 'designed', 'Rest before the hold gains')
+    hold_delay: float = spec(0.5, 's', (0.0, 600.0), 'designed (issue 11)',
+                             'Rest before the hold gains')
+    hold_ramp: float = spec(0.3, 's', (0.0, 60.0), 'designed (issue 11)',
+                            'Ramp of ks, ksw to hold_scale')
+    quiet_scale: float = spec(0.05, '1', (0.001, 1.0), 'designed (issue 11)',
+                              'Factor on ks, ksw in the quiet stage (1 = none)')
+    quiet_delay: float = spec(0.5, 's', (0.0, 600.0), 'designed (issue 11)',
+                              'Hold time before the quiet stage')
+    quiet_dead_zone: float = spec(math.pi / 16384.0, 'rad', (0.0, 0.01),
+                                  'designed: half a 14-bit count', 'Quiet stage dead zone on e')
+    quiet_entry_tau: float = spec(0.6, 's', (0.001, 60.0), 'designed (hold study)',
+                                  'Mean of the hold command the quiet stage starts from')
+    phi10_descending_scale: float = spec(
+        1.0, '1', (0.0, 100.0), 'designed (issue 11)',
+        'Scale on φ10·(θ̇/u)↓/(θ̇/u)↑ while descending (0 = one φ10)'
+    )
 
 
 @dataclass(frozen=True)
@@ -188,6 +214,7 @@ class TunedDerivation:
         epsilon: Boundary layer [rad/s²].
         phi1_nominal: φ1(θ*) of the nominal plant [rad/(s³·V)].
         phi10: Chosen φ10 [rad/(s³·V)].
+        phi10_descending: Chosen φ10 while descending [rad/(s³·V)] (0 = φ10).
         phi20: Chosen φ20 [rad/(s³·Pa)].
         omega_h: Hydraulic natural frequency ω_h(θ*) [rad/s].
         cv: Chosen c_v [1/s²].
@@ -220,6 +247,7 @@ class TunedDerivation:
     epsilon: float
     phi1_nominal: float
     phi10: float
+    phi10_descending: float
     phi20: float
     omega_h: float
     cv: float
@@ -526,9 +554,11 @@ def derive_tuned(
     jerk = o.jerk_bound if o.jerk_bound > 0.0 else default_jerk_bound()
     levant = o.jerk_factor * jerk
     up, down = pl.velocity_gain(theta, 1), pl.velocity_gain(theta, -1)
+    phi10 = r.phi10_scale * phi1
     return TunedDerivation(
         design_angle=theta, surface_bandwidth=lam, k0=lam**3, k1=3.0 * lam**2, k2=3.0 * lam,
-        ks=r.ks, ksw=r.ksw, epsilon=r.epsilon, phi1_nominal=phi1, phi10=r.phi10_scale * phi1,
+        ks=r.ks, ksw=r.ksw, epsilon=r.epsilon, phi1_nominal=phi1, phi10=phi10,
+        phi10_descending=r.phi10_descending_scale * phi10 * down / up,
         phi20=r.phi20_scale * pl.phi20(theta), omega_h=omega_h, cv=r.cv_scale * omega_h**2,
         loop_gain=loop, omega0_target=target, omega0_noise_cap=cap, omega0_step_cap=step_cap,
         omega0=omega0, sd_quantisation=sd_q, sd_pressure=sd_p, sd_xi3=sd, sd_limit=limit,
@@ -567,8 +597,12 @@ def tuned_params(
         ParameterError: If a derived gain falls outside its range (key ``smc.<gain> (derived)``).
     """
     smc = {'k0': d.k0, 'k1': d.k1, 'k2': d.k2, 'ks': d.ks, 'ksw': d.ksw, 'epsilon': d.epsilon,
-           'phi10': d.phi10, 'phi20': d.phi20, 'cv': d.cv, 'u_max': smc_rule.u_max,
-           'hold_scale': smc_rule.hold_scale, 'hold_delay': smc_rule.hold_delay}
+           'phi10': d.phi10, 'phi10_descending': d.phi10_descending, 'phi20': d.phi20,
+           'cv': d.cv, 'u_max': smc_rule.u_max,
+           'hold_scale': smc_rule.hold_scale, 'hold_delay': smc_rule.hold_delay,
+           'hold_ramp': smc_rule.hold_ramp, 'quiet_scale': smc_rule.quiet_scale,
+           'quiet_delay': smc_rule.quiet_delay, 'quiet_dead_zone': smc_rule.quiet_dead_zone,
+           'quiet_entry_tau': smc_rule.quiet_entry_tau}
     obs = {'omega0': d.omega0, 'levant_gain': d.levant_gain, 'h1': obs_rule.h1,
            'h2': obs_rule.h2, 'h3': obs_rule.h3, 'ramp_time': obs_rule.ramp_time,
            'max_velocity': obs_rule.max_velocity, 'max_acceleration': obs_rule.max_acceleration,
@@ -606,12 +640,18 @@ def describe(preset: ControllerPreset) -> str:
         f'ε={s.epsilon:.4g} rad/s² ({s.epsilon / _DEG:.4g}°/s²)',
         f'  SMC model    φ10={s.phi10:.4g} rad/(s³·V)  φ20={s.phi20:.4g} rad/(s³·Pa) '
         f'({s.phi20 * 1e6:.4g} per MPa)  c_v={s.cv:.4g} 1/s²  u_max={s.u_max:g} V',
+        (f'    φ10_descending={s.phi10_descending:.4g} rad/(s³·V) for u < 0 while the reference '
+         'moves' if s.phi10_descending > 0.0 else '    one φ10 in both directions'),
         f'    nominal φ1(θ*={theta / _DEG:.4g}°) = {phi1:.4g} rad/(s³·V): φ1/φ10 = '
         f'{phi1 / s.phi10:.3g}; loop gain (ks+ksw/ε)·T·φ1/φ10 = '
         f'{(s.ks + s.ksw / s.epsilon) * t * phi1 / s.phi10:.3g} (keep ≲ 0.5)',
         (f'  SMC holds    ks, ksw × {s.hold_scale:.4g} once the reference rests '
          f'{s.hold_delay:g} s (reaching rate {(s.ks + s.ksw / s.epsilon) * s.hold_scale:.3g} '
          '1/s)' if s.hold_scale < 1.0 else '  SMC holds    same gains as moving (no hold mode)'),
+        *([f'    quiet stage after {s.quiet_delay:g} s more, once |e| ≤ '
+           f'{s.quiet_dead_zone / count:.3g} count: dead zone on e, no rate terms, ks, ksw × '
+           f'{s.quiet_scale:g}, from the {s.quiet_entry_tau:g} s mean of u']
+          if s.hold_scale < 1.0 and s.quiet_scale < 1.0 else []),
         f'  PIVF kp={p.kp:.4g} V/rad ({p.kp * count:.4g} V/count, {p.kp * _DEG:.4g} V/°)  '
         f'ki={p.ki:.4g} V/(rad·s)  u_max={p.u_max:g} V',
         f'    kv={p.kv:.4g} V·s/rad ascending, kv_descending={p.kv_descending:.4g} V·s/rad '

@@ -10,6 +10,10 @@ from barrel_ros.core.control.presets import load_preset
 from barrel_ros.core.loop import RunConfig, nominal_plant, run_closed_loop
 from barrel_ros.core.rig.params import load_rig_parameters
 from barrel_ros.core.rig.plant import RigEmulator
+from bench.paper_comparison import before_preset
+
+#: One encoder count [deg] (14 bits over a turn).
+COUNT = 360.0 / 2**14
 
 DEG = math.pi / 180.0
 
@@ -61,12 +65,35 @@ def test_tuned_pivf_beats_the_paper_pivf_on_the_moving_rows():
     assert sine_tuned.error_min > sine_paper.error_min
 
 
-@pytest.mark.parametrize('seed', [0, 4])
+@pytest.mark.parametrize('seed', [0, 3, 4])
 def test_tuned_smc_settles_in_holds_instead_of_hunting(seed):
     s = summary('ptp', 'smc', 'tuned', seed)
     # The law without its hold mode cycled 2–4 counts at ~12 Hz: u std 0.55–0.68 V, max |e|
-    # 0.05–0.09° over the last half of the holds.
+    # 0.05–0.09° over the last half of the holds. With one hold stage (×1/6 only) the integral
+    # still cycled between the two counts either side of the reference, and port B follows the
+    # level of u at ~10 MPa/V: 0.23–0.31 MPa. The quiet stage keeps it at ≤ 0.1 MPa.
     assert s.hold_u_std_after_ascent <= 0.1
     assert s.hold_u_std_after_descent <= 0.1
     assert s.steady_max_after_ascent <= 0.03
     assert s.steady_max_after_descent <= 0.03
+    assert s.hold_pressure_b_std_after_ascent <= 0.1
+    assert s.hold_pressure_b_std_after_descent <= 0.1
+
+
+def test_tuned_smc_descends_with_the_models_descending_input_gain(tmp_path):
+    preset = load_preset('tuned')
+    ratio = (preset.derivation.velocity_gain_descending
+             / preset.derivation.velocity_gain_ascending)
+    assert preset.smc.phi10_descending == pytest.approx(preset.smc.phi10 * ratio)
+    # the law before issue 11 (one φ10, no hold stages), on the same emulator and seed
+    before = before_preset(tmp_path)
+    ptp, sine = summary('ptp', 'smc', 'tuned'), summary('sine', 'smc', 'tuned')
+    ptp0, sine0 = summary('ptp', 'smc', str(before)), summary('sine', 'smc', str(before))
+    # one φ10 (the ascending side's) left the equivalent control ~2.7× too weak descending
+    assert ptp.descending_max < 0.5 * ptp0.descending_max
+    assert sine.error_min > sine0.error_min
+    assert sine.error_max < sine0.error_max
+    # the ascent (u > 0: the same φ10) starts from the quiet hold stage instead of the 12 Hz
+    # hunting: on seed 0 0.047° against 0.042° (a quarter of an encoder count; seeds 1–4
+    # better, docs/paper_comparison.md), never more than half a count worse
+    assert ptp.ascending_max < ptp0.ascending_max + 0.5 * COUNT
