@@ -29,6 +29,13 @@ STANDIN = Path(__file__).with_name('rig_standin.py')
 #: range (10–100) and the soak benchmark's (150–230).
 TEST_DOMAINS = (101, 149)
 
+# A test run started in the background of a non-interactive shell inherits SIGINT ignored, and
+# an ignored signal stays ignored across exec: the launch script (bash cannot trap a signal
+# ignored at its start) would then never stop on the SIGINT the tests send it. Give this
+# process Python's own SIGINT handler back; the processes it starts get the default one.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
 
 def exe(name: str) -> Path:
     """``<prefix>/lib/barrel_ros/<name>``, resolved through the ament index as ros2 run does."""
