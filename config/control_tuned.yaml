@@ -41,7 +41,12 @@ smc:
   quiet_entry_tau: {value: 0.6, unit: s, source: 'designed (hold study)'}
   # The valve moves the barrel ~2.7× slower per volt into the rod side (area ratio): while the
   # reference moves, a negative command uses φ10·(θ̇/u)↓/(θ̇/u)↑ (as the PIVF's kv_descending).
-  phi10_descending_scale: {value: 1.0, unit: '1', source: 'designed (issue 11): the model per direction'}
+  # Off (0: one φ10). The model's descending gain (scale 1) halves every moving error but, with
+  # the hold command near 0 V, switching φ10 at u = 0 while the reference moves (the blend-in,
+  # a hold's slow creep) closed a 2-6 V limit cycle in the blend-in and the first hold (u std
+  # 1.5-2.2 V, 0.2-1.4 s) that the hold and moving rows do not see, and saturated the valve
+  # after a fault (test_faults.py). A blend of the two gains across u = 0 is the next step.
+  phi10_descending_scale: {value: 0.0, unit: '1', source: 'designed (issue 11): off, see above'}
 pivf:
   # The fair baseline: the paper's feedback (per encoder count; 2× kp oscillates) and the
   # velocity feed-forward from the model's velocity gain in each direction (the area ratio

@@ -3,17 +3,14 @@
 import math
 import warnings
 
+import numpy as np
 import pytest
 
 from barrel_ros.core.analysis.report import summarize_run
-from barrel_ros.core.control.presets import load_preset
+from barrel_ros.core.control.presets import load_preset, preset_path
 from barrel_ros.core.loop import RunConfig, nominal_plant, run_closed_loop
 from barrel_ros.core.rig.params import load_rig_parameters
 from barrel_ros.core.rig.plant import RigEmulator
-from bench.paper_comparison import before_preset
-
-#: One encoder count [deg] (14 bits over a turn).
-COUNT = 360.0 / 2**14
 
 DEG = math.pi / 180.0
 
@@ -80,20 +77,30 @@ def test_tuned_smc_settles_in_holds_instead_of_hunting(seed):
     assert s.hold_pressure_b_std_after_descent <= 0.1
 
 
-def test_tuned_smc_descends_with_the_models_descending_input_gain(tmp_path):
-    preset = load_preset('tuned')
-    ratio = (preset.derivation.velocity_gain_descending
-             / preset.derivation.velocity_gain_ascending)
-    assert preset.smc.phi10_descending == pytest.approx(preset.smc.phi10 * ratio)
-    # the law before issue 11 (one φ10, no hold stages), on the same emulator and seed
-    before = before_preset(tmp_path)
-    ptp, sine = summary('ptp', 'smc', 'tuned'), summary('sine', 'smc', 'tuned')
-    ptp0, sine0 = summary('ptp', 'smc', str(before)), summary('sine', 'smc', str(before))
-    # one φ10 (the ascending side's) left the equivalent control ~2.7× too weak descending
-    assert ptp.descending_max < 0.5 * ptp0.descending_max
-    assert sine.error_min > sine0.error_min
-    assert sine.error_max < sine0.error_max
-    # the ascent (u > 0: the same φ10) starts from the quiet hold stage instead of the 12 Hz
-    # hunting: on seed 0 0.047° against 0.042° (a quarter of an encoder count; seeds 1–4
-    # better, docs/paper_comparison.md), never more than half a count worse
-    assert ptp.ascending_max < ptp0.ascending_max + 0.5 * COUNT
+def _with_descending_gain(tmp_path, scale):
+    """The tuned preset with ``smc.phi10_descending_scale`` = ``scale``, as a file."""
+    text = preset_path('tuned').read_text().splitlines()
+    text = [f"  phi10_descending_scale: {{value: {scale}, unit: '1', source: test}}"
+            if line.lstrip().startswith('phi10_descending_scale:') else line for line in text]
+    path = tmp_path / 'control_split.yaml'
+    path.write_text('\n'.join(text).replace('name: tuned', 'name: split') + '\n')
+    return path
+
+
+def test_the_descending_input_gain_follows_the_model_when_it_is_switched_on(tmp_path):
+    split = load_preset(_with_descending_gain(tmp_path, 1.0))
+    ratio = (split.derivation.velocity_gain_descending
+             / split.derivation.velocity_gain_ascending)
+    assert split.smc.phi10_descending == pytest.approx(split.smc.phi10 * ratio)
+    assert load_preset('tuned').smc.phi10_descending == 0.0  # off in the tuned preset
+
+
+def test_the_tuned_smc_does_not_limit_cycle_in_the_blend_in_and_first_hold(tmp_path):
+    # switching φ10 at u = 0 while the reference creeps (the blend-in) with the hold command
+    # near 0 V closed a 2-6 V limit cycle there (u std 1.5-2.2 V); the tuned preset keeps one φ10
+    def start_std(preset):
+        r = run_closed_loop(RunConfig('ptp', 'smc', preset, seed=0))
+        t, u = np.asarray(r.time), np.asarray(r.command)
+        return float(u[(t >= 0.2) & (t < 1.4)].std())
+    assert start_std('tuned') < 1.0
+    assert start_std(str(_with_descending_gain(tmp_path, 1.0))) > 1.0
