@@ -65,7 +65,7 @@ from barrel_ros.nodes.runtime.params import (
 )
 from barrel_ros.nodes.runtime.polled import take_all
 from barrel_ros.nodes.runtime.qos import publisher_qos, reader_qos
-from barrel_ros.nodes.runtime.run_end import RunEnd
+from barrel_ros.nodes.runtime.run_end import RunEnd, ended
 from barrel_ros.nodes.runtime.suite_node import SuiteNode
 
 USAGE = """usage: observer [--ros-args --params-file FILE -p name:=value ...]
@@ -141,11 +141,7 @@ class ObserverNode(SuiteNode):
         self.diag.set(OK, f'preset {preset.name}: waiting for samples', publish_now=True)
         self.add_on_set_parameters_callback(
             lambda params: stage_live_change(self, self.tuning, params, self._slots.done,
-                                             self._run_ended()))
-
-    def _run_ended(self) -> str:
-        """What the node says of the run's end once its last sample was handled, else ''."""
-        return self.run_end.describe() if self.reached_last and self.run_end is not None else ''
+                                             ended(self.run_end, self.reached_last)))
 
     def _refresh(self) -> None:
         now = self._now(None)

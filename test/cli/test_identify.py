@@ -76,3 +76,18 @@ def test_an_unknown_parameter_exits_2_listing_the_fittable_ones(
     assert code == 2
     assert 'load.inertai: cannot be identified from a bag' in err
     assert 'load.inertia' in err
+
+
+def test_a_missing_path_and_a_garbage_file_exit_2_in_one_line(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert identify.main([str(tmp_path / 'nope'), '--quiet']) == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1
+    assert 'no such bag' in err
+    junk = tmp_path / 'junk.mcap'
+    junk.write_bytes(b'not an mcap file at all')
+    assert identify.main([str(junk), '--quiet', '--out', str(tmp_path / 'out')]) == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1
+    assert 'not readable as MCAP' in err
+    assert not (tmp_path / 'out').exists()

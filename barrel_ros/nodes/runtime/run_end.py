@@ -95,3 +95,12 @@ class RunEnd:
     def describe(self) -> str:
         """'run complete: N samples (k0 … last)', for status messages."""
         return f'run complete: {self.samples} samples ({self.first} … {self.last})'
+
+
+def ended(run_end: RunEnd | None, reached_last: bool) -> str:
+    """What a node says of the run's end once it handled the last sample (else '').
+
+    The live-tuning callbacks refuse a change with it (:func:`~barrel_ros.nodes.runtime.params.
+    stage_live_change`): no sample is left to apply the change to.
+    """
+    return run_end.describe() if reached_last and run_end is not None else ''
