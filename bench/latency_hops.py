@@ -12,7 +12,11 @@ received the message (system clock, as the plant's stamps). The differences spli
   messages, the ESO step, the publication and one hop);
 * ``controller``: estimate received → controller state received (the controller's wake-up,
   gate, law, two publications and one hop);
-* ``sample_to_state``: all of the above.
+* ``sample_to_state``: all of the above;
+* ``reference_lead``: reference k received → estimate k received, how long the reference was
+  there before the controller needed it (the trajectory publishes ahead; negative: the
+  controller waited for it). Its low end is what matters: ``min``, ``p01``, and ``late``, the
+  samples whose reference came after their estimate.
 
 Every difference holds one DDS delivery to the listener, about the same for each; the plant's
 probe (``latency_log``) measures the real end, the command's arrival at the plant.
@@ -31,7 +35,8 @@ from pathlib import Path
 import numpy as np
 
 TOPICS = {'encoder': '/barrel/encoder', 'pressure_b': '/barrel/pressure_b',
-          'estimate': '/barrel/estimate', 'state': '/barrel/controller/state'}
+          'estimate': '/barrel/estimate', 'state': '/barrel/controller/state',
+          'reference': '/barrel/reference'}
 
 
 def listen(out: Path, duration: float) -> None:
@@ -83,8 +88,17 @@ def _stats(ns: list[int]) -> dict[str, float]:
             'p99': float(np.percentile(ms, 99)), 'n': int(ms.size)}
 
 
+def _lead_stats(ns: list[int]) -> dict[str, float]:
+    if not ns:
+        return {'min': float('nan'), 'p01': float('nan'), 'p50': float('nan'), 'late': 0, 'n': 0}
+    ms = np.asarray(ns, dtype=np.float64) * 1e-6
+    return {'min': float(ms.min()), 'p01': float(np.percentile(ms, 1)),
+            'p50': float(np.percentile(ms, 50)), 'late': int(np.count_nonzero(ms < 0.0)),
+            'n': int(ms.size)}
+
+
 def hop_latencies(path: Path) -> dict[str, dict[str, float]]:
-    """p50/p90/p99 [ms] of each hop (see the module docstring) from a listener's file."""
+    """Each hop's p50/p90/p99 and the reference lead [ms] (module docstring) from a file."""
     rows = json.loads(path.read_text(encoding='utf-8'))
 
     def first(name: str, col: int) -> dict[int, int]:
@@ -96,7 +110,10 @@ def hop_latencies(path: Path) -> dict[str, dict[str, float]]:
     stamp = first('encoder', 1)
     pb, est, state = first('pressure_b', 2), first('estimate', 2), first('state', 2)
     common = sorted(set(stamp) & set(pb) & set(est) & set(state) - {-1})
+    ref = first('reference', 2) if 'reference' in rows else {}
+    referenced = sorted(set(ref) & set(est) - {-1})
     return {
+        'reference_lead': _lead_stats([est[k] - ref[k] for k in referenced]),
         'plant_to_listener': _stats([pb[k] - stamp[k] for k in common]),
         'observer': _stats([est[k] - pb[k] for k in common]),
         'controller': _stats([state[k] - est[k] for k in common]),

@@ -10,6 +10,8 @@ matches them through ``/barrel/controller/state``). Reported:
 * fraction of samples whose command missed the next tick (arrived later than one period after
   the sample, or never);
 * CPU per node from /proc (utime+stime over the steady part of the run), % of one core;
+* the reference lead at the controller (:mod:`latency_hops`) and the samples the controller
+  commanded 0 V for lack of a reference (``no_reference``, from the bag's diagnostics);
 
 Lockstep: ``--mode lockstep`` for ``--lockstep-duration`` seconds of sim time; throughput =
 sim time / wall time between the plant's first and last sample (from its log stamps).
@@ -20,7 +22,8 @@ and the scheduling): every configuration runs in the same invocation, interleave
 latency of each real-time run comes from its bag (:mod:`latency_hops`).
 
 Usage: ``python bench/suite_realtime.py [--duration 60] [--lockstep-duration 20]
-[--configs separate grouped ...] [--repeats 1] [--out F]``
+[--configs separate grouped ...] [--repeats 1] [--load N] [--out F]`` (``--load N``: N busy
+loops beside every real-time run)
 """
 
 from __future__ import annotations
@@ -43,9 +46,12 @@ from suite_run import (
     CLK,
     LAUNCH,
     TS,
+    BusyLoops,
     cpu_ticks,
+    final_status,
     free_domain,
     launch_realtime,
+    launch_tail,
     node_pids,
     probe_params,
     read_latency_log,
@@ -58,15 +64,23 @@ from suite_run import (
 TARGETS = {'latency_p99_ms': 1.5, 'missed_fraction': 0.005, 'suite_cpu_percent': 65.0,
            'lockstep_speedup': 5.0}
 #: Configurations: barrel_launch options. ``separate`` is the launch before issue 10 (one
-#: process per node, normal scheduling); ``grouped2-fifo`` is the real-time default where
-#: SCHED_FIFO is permitted, ``all`` the lockstep default.
+#: process per node, normal scheduling); ``grouped-fifo`` is the real-time default where
+#: SCHED_FIFO is permitted (the trajectory alone at SCHED_FIFO 1), ``grouped2-fifo-t0`` the
+#: one before it, ``all`` the lockstep default.
 CONFIGS: dict[str, list[str]] = {
     'separate': ['--group', 'none', '--no-rt'],
     'grouped': ['--group', 'observer+controller', '--no-rt'],
     'separate-fifo': ['--group', 'none', '--rt-priority', '20'],
+    # the default: the trajectory alone (SCHED_FIFO 1), the recorder alone at nice 10
     'grouped-fifo': ['--group', 'observer+controller', '--rt-priority', '20'],
+    # the trajectory with the recorder, both at SCHED_FIFO 1
     'grouped2-fifo': ['--group', 'observer+controller,trajectory+recorder', '--rt-priority',
                       '20'],
+    # the default before: the trajectory with the recorder at normal priority
+    'grouped2-fifo-t0': ['--group', 'observer+controller,trajectory+recorder', '--rt-priority',
+                         '20', '--trajectory-priority', '0'],
+    # the trajectory in the control path's executor, the recorder alone at nice 10
+    'grouped3-fifo': ['--group', 'observer+controller+trajectory', '--rt-priority', '20'],
     # the same over the middleware's default transport (shared memory and UDP; before the
     # suite went UDP-only: README, DDS transport)
     'separate-fifo-shm': ['--group', 'none', '--rt-priority', '20', '--dds-transport', 'shm'],
@@ -91,6 +105,28 @@ def _plant_events(log: Path) -> dict[str, float]:
         elif m and m.group(2).startswith('run complete'):
             events['end'] = float(m.group(1))
     return events
+
+
+def no_reference(bag: Path) -> int | None:
+    """The controller's last ``no_reference`` count in ``bag``; None if the bag has none."""
+    try:
+        value = final_status(bag, 'barrel_ros/controller').get('no_reference')
+    except Exception as err:  # noqa: BLE001 (a failed run's bag: its figures are kept)
+        print(f'{bag}: no controller status ({err})', file=sys.stderr)
+        return None
+    return None if value is None else int(value)
+
+
+def recorded(bag: Path, topic: str) -> int:
+    """How many messages of ``topic`` the bag holds (0 without a finalised bag)."""
+    from rosbags.rosbag2 import Reader  # noqa: PLC0415
+
+    try:
+        with Reader(bag) as reader:
+            return sum(c.msgcount for c in reader.connections if c.topic == topic)
+    except Exception as err:  # noqa: BLE001 (a failed run's bag: its figures are kept)
+        print(f'{bag}: unreadable ({err})', file=sys.stderr)
+        return 0
 
 
 def realtime(duration: float, work: Path, launch_args: list[str]) -> dict[str, Any]:
@@ -142,7 +178,10 @@ def realtime(duration: float, work: Path, launch_args: list[str]) -> dict[str, A
     samples = log.samples
     late = log.missed_next_tick()
     return {
-        'duration_s': duration, 'exit_status': rc, 'samples': samples,
+        'duration_s': duration, 'exit_status': rc,
+        # why it failed, in the launch's own words (nothing when it completed)
+        **({'launch_tail': launch_tail(bag)} if rc != 0 else {}),
+        'samples': samples,
         'commands_matched': int(log.lat.shape[0]),
         'period_ms': stats_ms(period_ms),
         'jitter_ms': {**stats_ms(dev),
@@ -154,6 +193,12 @@ def realtime(duration: float, work: Path, launch_args: list[str]) -> dict[str, A
         'cpu_percent_of_one_core': {**{n: round(v, 1) for n, v in cpu.items()},
                                     'suite': round(sum(cpu.values()), 1)},
         'hops_ms': hops,
+        # samples the controller commanded 0 V for lack of a reference (the trajectory
+        # starved longer than its preview and the controller's wait)
+        'no_reference': no_reference(bag),
+        # samples the plant published that the bag lacks (the recorder fell behind beyond
+        # what the writers' history could repair)
+        'recorder_lost_encoder': samples - recorded(bag, '/barrel/encoder'),
         # the plant's last sample to the launch's exit (bag finalised, every node stopped)
         'end_to_exit_s': round(exited - end, 2),
         # the launch started (domain given) to the plant's sample 0 (every node ready)
@@ -204,6 +249,9 @@ def main(argv: list[str] | None = None) -> int:
                         help='rounds of real-time runs, the configurations interleaved')
     parser.add_argument('--no-lockstep', action='store_true', help='real time only')
     parser.add_argument('--out', type=Path, help='also write the JSON here')
+    parser.add_argument('--load', type=int, default=0,
+                        help='busy-loop processes beside every real-time run (a loaded '
+                        'machine: a CI worker running other tests); default 0')
     parser.add_argument('--domain', type=int, default=None,
                         help='ROS_DOMAIN_ID of every real-time run (default: a free one)')
     args = parser.parse_args(argv)
@@ -218,8 +266,9 @@ def main(argv: list[str] | None = None) -> int:
                 if name in LOCKSTEP_ONLY:
                     continue
                 print(f'real time, {name}, round {r + 1}', file=sys.stderr)
-                results[name]['realtime'].append(
-                    realtime(args.duration, work / f'{name}-{r}', CONFIGS[name]))
+                with BusyLoops(args.load):
+                    results[name]['realtime'].append(
+                        realtime(args.duration, work / f'{name}-{r}', CONFIGS[name]))
         if not args.no_lockstep:
             for name in args.configs:
                 print(f'lockstep, {name}', file=sys.stderr)
@@ -229,7 +278,8 @@ def main(argv: list[str] | None = None) -> int:
         runs = res['realtime']
         res['meets'] = _meets(runs[-1] if runs else None, res['lockstep'])
     report = {
-        'machine': {'cpus': os.cpu_count(), 'load_avg_1m_at_end': os.getloadavg()[0]},
+        'machine': {'cpus': os.cpu_count(), 'load_avg_1m_at_end': os.getloadavg()[0],
+                    'busy_loops': args.load},
         'targets': TARGETS, 'configs': results,
     }
     text = json.dumps(report, indent=2)

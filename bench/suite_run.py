@@ -9,11 +9,14 @@ them through ``/barrel/controller/state``; it writes its log when the plant shut
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import os
 import random
+import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -158,6 +161,8 @@ def launch_realtime(bag: Path, duration: float, launch_args: list[str],
                     domain: int | None = None) -> subprocess.Popen[bytes]:
     """Start ``barrel_launch`` in real time (sine trajectory) in its own session.
 
+    Its own output goes to ``<bag>.launch.out`` (:func:`launch_tail`).
+
     Args:
         bag: Bag to record (its logs go to ``<bag>.logs``).
         duration: Run length [s].
@@ -169,10 +174,18 @@ def launch_realtime(bag: Path, duration: float, launch_args: list[str],
     if domain is not None:
         extra += ['--domain', str(domain)]
     env = dict(os.environ) if domain is None else suite_env(domain)
-    return subprocess.Popen(
-        ['bash', str(LAUNCH), '--mode', 'realtime', '--trajectory', 'sine', '--duration',
-         str(duration), '--bag', str(bag), *extra, '--no-summary', *launch_args],
-        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    with Path(f'{bag}.launch.out').open('wb') as out:
+        return subprocess.Popen(
+            ['bash', str(LAUNCH), '--mode', 'realtime', '--trajectory', 'sine', '--duration',
+             str(duration), '--bag', str(bag), *extra, '--no-summary', *launch_args],
+            env=env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def launch_tail(bag: Path, lines: int = 8) -> list[str]:
+    """The last ``lines`` lines ``barrel_launch`` printed for ``bag``: why a run failed."""
+    path = Path(f'{bag}.launch.out')
+    text = path.read_text(encoding='utf-8', errors='replace') if path.is_file() else ''
+    return text.splitlines()[-lines:]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -219,3 +232,37 @@ def read_latency_log(path: Path) -> LatencyLog:
         samples=int(data['samples']), ticks=int(data.get('ticks', 0)),
         missed_ticks=int(data['missed_ticks']), late_ticks=int(data.get('late_ticks', 0)),
         commands=int(data.get('commands', 0)))
+
+
+class BusyLoops:
+    """``n`` busy-loop processes at normal priority while a run lasts: a loaded machine.
+
+    What a CI worker running other tests beside the suite is. Each is its own session, ended
+    by its process group on exit.
+    """
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.procs: list[subprocess.Popen[bytes]] = []
+
+    def __enter__(self) -> BusyLoops:
+        for _ in range(self.n):
+            self.procs.append(subprocess.Popen(
+                [sys.executable, '-c', 'while True: pass'], stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL, start_new_session=True))
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for proc in self.procs:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        self.procs.clear()
+
+
+def final_status(bag: Path, name: str) -> dict[str, str]:
+    """The key-values of the last status named ``name`` recorded on /diagnostics in ``bag``."""
+    from barrel_ros.bag.reader import read_statuses  # noqa: PLC0415
+
+    last = [s.values for s in read_statuses(bag) if s.name == name]
+    return last[-1] if last else {}

@@ -194,11 +194,69 @@ recorder:
     flush_period: 1.0
     # Take and write what DDS has queued this often (wall clock) [s], range [0.001, 1] s
     batch_period: 0.02
-    # On stop: keep recording until no sample or command arrived for this long [s], range
-    # [0.01, 10] s
+    # On stop: keep recording until nothing the run's nodes write (the rig's stream in HIL
+    # aside) arrived for this long [s], range [0.01, 10] s
     drain_quiet: 0.3
     # On stop: longest time spent draining [s], range [0, 600] s
     drain_timeout: 10.0
     # bag: the bag directory to create, required, set per run (scripts/barrel_launch
     # writes it into its run YAML). It is not given here: a parameter file overrides a
     # later `-p bag:=...` on the command line, so an empty value here would hide it.
+
+viewer:
+  ros__parameters:
+    # WebSocket port to listen on (0: a free one, logged) [1], range [0, 65535] 1
+    port: 8765
+    # Take and forward what DDS has queued this often (wall clock; 20 updates a second:
+    # 0.02 s cost 1-2 % of a core more) [s], range [0.001, 1] s
+    batch_period: 0.05
+    # Messages buffered per client; a slow client loses the oldest past this [1], range
+    # [16, 1e+06] 1
+    message_backlog_size: 1024
+    # Longest wait for a node to answer a parameter request from Foxglove (the SDK thread
+    # waits that long at most) [s], range [0.1, 30] s
+    parameter_timeout: 3.0
+    # Address to listen on (0.0.0.0: every interface)
+    host: 127.0.0.1
+    # Read the 500 Hz streams reliably: lost packets are resent while the writers still
+    # hold them (1 s in real time), but the writers resend to the viewer and wait for its
+    # acknowledgements at the end of a run (false: best effort, the run never waits for
+    # the viewer)
+    reliable: false
+    throttle_hz:
+      # Forward at most this many /barrel/encoder messages a second (0: every one) [Hz],
+      # range [0, 500] Hz
+      encoder: 0.0
+      # Forward at most this many /barrel/pressure_a messages a second (0: every one)
+      # [Hz], range [0, 500] Hz
+      pressure_a: 0.0
+      # Forward at most this many /barrel/pressure_b messages a second (0: every one)
+      # [Hz], range [0, 500] Hz
+      pressure_b: 0.0
+      # Forward at most this many /barrel/valve_command messages a second (0: every one)
+      # [Hz], range [0, 500] Hz
+      valve_command: 0.0
+      # Forward at most this many /barrel/reference messages a second (0: every one)
+      # [Hz], range [0, 500] Hz
+      reference: 0.0
+      # Forward at most this many /barrel/estimate messages a second (0: every one)
+      # [Hz], range [0, 500] Hz
+      estimate: 0.0
+      # Forward at most this many /barrel/controller/state messages a second (0: every
+      # one) [Hz], range [0, 500] Hz
+      controller_state: 0.0
+      # Forward at most this many /barrel/ground_truth messages a second (0: every one)
+      # [Hz], range [0, 500] Hz
+      ground_truth: 0.0
+      # Forward at most this many /barrel/controller/tuning messages a second (0: every
+      # one) [Hz], range [0, 500] Hz
+      controller_tuning: 0.0
+      # Forward at most this many /barrel/observer/tuning messages a second (0: every
+      # one) [Hz], range [0, 500] Hz
+      observer_tuning: 0.0
+      # Forward at most this many /barrel/run_config messages a second (0: every one)
+      # [Hz], range [0, 500] Hz
+      run_config: 0.0
+      # Forward at most this many /diagnostics messages a second (0: every one) [Hz],
+      # range [0, 500] Hz
+      diagnostics: 0.0

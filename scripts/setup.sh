@@ -41,6 +41,9 @@ stamp="$venv/.requirements-$(basename "$req").sha256"
 digest="$(cat "$root/requirements.txt" "$req" | sha256sum | cut -d' ' -f1)"
 if [[ ! -f "$stamp" || "$(cat "$stamp")" != "$digest" ]]; then
   echo "barrel_ros setup: installing $(basename "$req")" >&2
+  # (compiled at install, not at first import: where PYTHONDONTWRITEBYTECODE is set, as on
+  # this project's CI machine, nothing compiled later is kept, and every process would compile
+  # every module it imports, every time)
   pip_quiet install -r "$req"
   echo "$digest" > "$stamp"
 fi

@@ -93,7 +93,7 @@ def encode_sample(record: SampleRecord, stamp_ns: int, *, atmospheric: float,
             e.position, e.velocity, e.acceleration, e.disturbance, m.angle, m.pressure_a,
             m.pressure_b))),
         (contract.CONTROLLER_STATE, named_vector(stamp_ns, k, contract.CONTROLLER_STATE, (
-            c.u, c.s, c.integral, 1.0 if c.saturated else 0.0))),
+            c.u, c.s, c.integral, 1.0 if c.saturated else 0.0, c.tracking_error))),
         (contract.VALVE_COMMAND, float64(c.u)),
     ]
 

@@ -386,3 +386,43 @@ def _series(topic: str, rows: _Rows) -> TopicSeries:
 def read_bag(path: str | Path, topics: list[str] | None = None) -> dict[str, TopicSeries]:
     """The topics of a bag (see :func:`open_bag` for what is tolerated)."""
     return open_bag(path, topics).series
+
+
+@dataclasses.dataclass(frozen=True)
+class Status:
+    """One node's status as a bag's ``/diagnostics`` recorded it.
+
+    Attributes:
+        stamp_ns: The array's header stamp [ns].
+        name: The status name (``barrel_ros/<node>``).
+        level: 0 OK, 1 WARN, 2 ERROR, 3 STALE.
+        message: The one-line message.
+        values: Its key-values.
+    """
+
+    stamp_ns: int
+    name: str
+    level: int
+    message: str
+    values: dict[str, str]
+
+
+def read_statuses(path: str | Path) -> list[Status]:
+    """Every status recorded on ``/diagnostics`` in a bag, in file order.
+
+    Raises:
+        BagError: If the bag cannot be found or read (see :func:`iter_raw`).
+    """
+    mcap_path, _ = locate_mcap(path)
+    out = []
+    for raw in iter_raw(mcap_path, {contract.DIAGNOSTICS.name}):
+        try:
+            msg: Any = TYPESTORE.deserialize_cdr(raw.data, raw.msgtype)
+        except (SerdeError, TypesysError, ValueError) as err:
+            raise BagError(f'{mcap_path}: a /diagnostics message is unreadable ({err})') from err
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        for s in msg.status:
+            level = s.level if isinstance(s.level, int) else int.from_bytes(s.level, 'little')
+            out.append(Status(stamp, s.name, level, s.message,
+                              {kv.key: kv.value for kv in s.values}))
+    return out

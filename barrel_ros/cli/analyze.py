@@ -29,11 +29,10 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from barrel_ros.bag.dataset import RunData, load_run
 from barrel_ros.cli.arguments import (
     BLEND,
     SETTLE_ARG,
@@ -50,6 +49,9 @@ from barrel_ros.core.errors import BarrelError
 from barrel_ros.core.rig.balancing import balance_curve
 from barrel_ros.core.rig.params import load_rig_parameters
 from barrel_ros.core.units import DEG_PER_RAD
+
+if TYPE_CHECKING:
+    from barrel_ros.bag.dataset import RunData
 
 
 def analysis_dict(a: Analysis[RunData], figures: dict[str, Path] | None = None) -> dict[str, Any]:
@@ -273,6 +275,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     """Entry point."""
     args = parse_args(argv)
+    # the bag reader (rosbags' type stores, about half a second) only once the arguments
+    # are good, so that --help and a refused option answer at once
+    from barrel_ros.bag.dataset import load_run  # noqa: PLC0415
+
     try:
         run = load_run(args.bag)
         a = analyze_run_data(run, trajectory=args.trajectory, blend=args.blend,

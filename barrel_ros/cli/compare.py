@@ -15,15 +15,17 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from barrel_ros.bag.dataset import RunData, load_run
 from barrel_ros.cli.arguments import BLEND, ArgumentParser, fail
 from barrel_ros.core.analysis.comparison import improvement, phrase
 from barrel_ros.core.analysis.report import text_table
 from barrel_ros.core.analysis.run_analysis import Analysis, analyze_run_data
 from barrel_ros.core.control.trajectory import TRAJECTORY_KINDS
 from barrel_ros.core.errors import BarrelError
+
+if TYPE_CHECKING:
+    from barrel_ros.bag.dataset import RunData
 
 #: (key of Analysis.paper_figures, label, unit, digits, PTP only).
 FIGURES: tuple[tuple[str, str, str, int, bool], ...] = (
@@ -101,6 +103,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     """Entry point."""
     args = parse_args(argv)
+    # the bag reader (rosbags' type stores, about half a second) only once the arguments
+    # are good, so that --help and a refused option answer at once
+    from barrel_ros.bag.dataset import load_run  # noqa: PLC0415
+
     if len(args.bags) < 2:
         return fail('compare', 'give at least two bags (the first is the baseline)')
     try:

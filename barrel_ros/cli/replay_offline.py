@@ -30,12 +30,11 @@ import sys
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
 
-from barrel_ros.bag.dataset import RunData, load_run
 from barrel_ros.bag.errors import BagError
 from barrel_ros.cli.arguments import SETTLE_ARG, ArgumentParser, fail, number_list
 from barrel_ros.core import contract
@@ -48,6 +47,9 @@ from barrel_ros.core.control.tuning import DesignBounds, TuningChange, observer_
 from barrel_ros.core.errors import BarrelError
 from barrel_ros.core.rig.params import load_rig_parameters
 from barrel_ros.core.units import DEG_PER_RAD
+
+if TYPE_CHECKING:
+    from barrel_ros.bag.dataset import RunData
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -210,6 +212,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     """Entry point."""
     args = parse_args(argv)
+    # the bag reader (rosbags' type stores, about half a second) only once the arguments
+    # are good, so that --help and a refused option answer at once
+    from barrel_ros.bag.dataset import load_run  # noqa: PLC0415
+
     try:
         run = load_run(args.bag)
         preset = _preset(run, args.preset, args.rig_params)

@@ -12,6 +12,7 @@ import json
 import math
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from barrel_ros.cli.arguments import ArgumentParser, RunArguments, fail, field_number, number
 from barrel_ros.core.config import param_info
@@ -22,16 +23,11 @@ from barrel_ros.core.rig.balancing import (
     accumulator_bands,
     balance_curve,
 )
-from barrel_ros.core.rig.characterize import StepResponse, step_response, valve_flow
-from barrel_ros.core.rig.linear import (
-    FrequencyRange,
-    LineModes,
-    hydraulic_natural_frequency,
-    line_modes,
-    natural_frequency_range,
-)
 from barrel_ros.core.rig.params import RigParameters, Valve, load_rig_parameters
-from barrel_ros.core.rig.plant import RigEmulator
+
+if TYPE_CHECKING:
+    from barrel_ros.core.rig.characterize import StepResponse
+    from barrel_ros.core.rig.linear import FrequencyRange, LineModes
 
 #: Hold angles at which the hose line modes are reported [deg].
 MODE_ANGLES_DEG = (20.0, 36.0, 50.0)
@@ -52,6 +48,16 @@ class RigReport:
 
 def build_report(params: RigParameters, *, step: float, seed: int) -> RigReport:
     """Run the commissioning checks (SI inside; the summary's keys name their units)."""
+    # the emulator (numba, about half a second) only once the arguments are good, so that
+    # --help and a refused option answer at once
+    from barrel_ros.core.rig.characterize import step_response, valve_flow  # noqa: PLC0415
+    from barrel_ros.core.rig.linear import (  # noqa: PLC0415
+        hydraulic_natural_frequency,
+        line_modes,
+        natural_frequency_range,
+    )
+    from barrel_ros.core.rig.plant import RigEmulator  # noqa: PLC0415
+
     half = 0.5 * params.valve.rated_drop
     q_a, _ = valve_flow(params, 1.0, params.valve.rated_drop, half, 0.0)
     rig = RigEmulator(params, seed=seed)

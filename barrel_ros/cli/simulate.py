@@ -21,14 +21,11 @@ import sys
 from pathlib import Path
 
 from barrel_ros.bag.errors import BagError
-from barrel_ros.bag.offline import record_offline
 from barrel_ros.cli.arguments import ArgumentParser, RunArguments, fail, field_number
-from barrel_ros.core.analysis.report import summarize_run, summary_table
 from barrel_ros.core.config import build_section, load_yaml
 from barrel_ros.core.control.presets import CONTROLLERS
 from barrel_ros.core.control.trajectory import TRAJECTORY_KINDS
 from barrel_ros.core.errors import BarrelError
-from barrel_ros.core.loop import ClosedLoop
 from barrel_ros.core.run_config import RunConfig
 
 #: Memory a run holds per sample [bytes]: the loop's 17 float64 columns (136 B) and the summary's
@@ -127,6 +124,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     """Entry point."""
     args = parse_args(argv)
+    # the run's machinery (numba, rosbags: about a second) only once the arguments are good,
+    # so that --help and a refused option answer at once
+    from barrel_ros.bag.offline import record_offline  # noqa: PLC0415
+    from barrel_ros.core.analysis.report import summarize_run, summary_table  # noqa: PLC0415
+    from barrel_ros.core.loop import ClosedLoop  # noqa: PLC0415
+
     stamp = datetime.datetime.now(tz=datetime.UTC).strftime('%Y%m%d_%H%M%S')
     bag = args.bag or Path('bags') / f'{args.trajectory}_{args.controller}_{stamp}'
     try:

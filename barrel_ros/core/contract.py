@@ -74,6 +74,11 @@ class QosSpec:
 STREAM_QOS = QosSpec(Reliability.RELIABLE, Durability.VOLATILE, 10)
 #: Publisher history depth of per-sample streams in lockstep mode [messages].
 LOCKSTEP_DEPTH = 5000
+#: Publisher history depth of per-sample streams in real time [messages]: 1 s at 500 Hz, so a
+#: reliable reader that falls behind (the recorder at nice 10 on a loaded machine) is repaired
+#: from it; 10 deep, the recorder lost up to 319 of 10 000 encoder samples beside two busy
+#: loops. The control path's best-effort readers take only the newest, whatever it holds.
+REALTIME_DEPTH = 500
 #: Run configuration: latched, so a late-joining recorder still gets it.
 LATCHED_QOS = QosSpec(Reliability.RELIABLE, Durability.TRANSIENT_LOCAL, 1)
 #: /diagnostics, as diagnostic_updater publishes it.
@@ -145,8 +150,11 @@ ESTIMATE = Topic(
 CONTROLLER_STATE = Topic(
     '/barrel/controller/state', 'sensor_msgs/msg/JointState', STREAM_QOS, 'controller',
     'Stamped command and controller internals: u [V], sliding variable s (NaN for PIVF), '
-    'the integral of the error, and 1.0 while the command saturates',
-    fields=(('u', 'V'), ('s', 'rad/s^2'), ('error_integral', 'rad*s'), ('saturated', '1')))
+    'the integral of the error, 1.0 while the command saturates, and the tracking error '
+    'θ − θd of the sample (its encoder angle minus its reference; NaN on a 0 V sample no law '
+    'computed)',
+    fields=(('u', 'V'), ('s', 'rad/s^2'), ('error_integral', 'rad*s'), ('saturated', '1'),
+            ('tracking_error', 'rad')))
 GROUND_TRUTH = Topic(
     '/barrel/ground_truth', 'sensor_msgs/msg/JointState', STREAM_QOS, 'plant',
     "The emulator's true state at the sample (emulator only)",

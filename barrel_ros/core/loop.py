@@ -245,12 +245,14 @@ class ClosedLoop:
 
     def _estimate(self, k: int, t: float, angle: float, pa: float, pb: float) -> Estimate:
         """The observer's step for the measurement of sample ``k`` (the observer node's rule)."""
-        verdict = self.observer_guard.sample(k, t, angle, pa, pb)
+        guard = self.observer_guard
+        verdict = guard.sample(k, t, angle, pa, pb)
         if verdict == Verdict.INVALID:
-            self.observer.reset()
-            nan = math.nan
+            nan = math.nan  # skipped: the next valid sample's update predicts over it
             return Estimate(nan, nan, nan, nan, nan, False)
         if verdict == Verdict.RESTART:
+            if guard.resume_periods:
+                return self.observer.update(angle, pa, pb, guard.resume_periods)
             self.observer.reset()
         return self.observer.update(angle, pa, pb)
 

@@ -30,22 +30,29 @@ the rule the offline loop applies too):
   ``safety.stale_periods`` periods → 0 V, ERROR on ``/diagnostics`` naming the reason,
   integrators zeroed. A stopped encoder or pressure stream, or a dead observer, stops the
   estimates, so it is seen here as a stale sample stream. Control resumes only after
-  ``safety.recovery_samples`` consecutive valid samples (the observer re-initialised itself on
-  the first of them, by the same rule); until then each sample gets 0 V and the level stays
+  ``safety.recovery_samples`` consecutive valid samples (the observer went on over a short
+  run of invalid samples, or re-initialised itself on the first valid one after a break, by
+  the same rule); until then each sample gets 0 V and the level stays
   ERROR (not controlling), then returns to OK. While stale, 0 V is re-sent every period. In
   lockstep, time stands still without samples, so there is no staleness timer (the plant's
   lockstep timeout covers a stopped loop).
 * Real time, once control has started: a reference that is late (the trajectory node starved
   for a moment: references are published ahead) is waited for; once none came for
   ``safety.stale_periods`` samples (the trajectory ended or stopped), every sample gets 0 V,
-  with a WARN, so the valve never holds a command of a run that has ended.
+  with a WARN, so the valve never holds a command of a run that has ended, and the law's
+  integral is cleared, so control resumes from the rig's state once references come again.
+  Once control has begun, every sample the controller took gets one command and its state
+  record: a sample still held for its reference when a later one is handled (its reference
+  lost, or later than the wait) gets 0 V just before that one's command (the plant applies
+  the newest it took: a record, not a dip of the valve).
 * **The end of the run** (:class:`~barrel_ros.nodes.runtime.run_end.RunEnd`; in lockstep it
   only changes the status): the run config says how many samples the run has, the first
   reference where it starts. Once the run's last sample was handled (its command published),
   the run is complete: 0 V, OK ``run complete``, and a sensor stream that stops from then on
   is the end of the run, not a fault; every sample after the last one (the real rig streams
-  on) gets 0 V at once, outside the run. A stream that stops before the last sample is the
-  stale-stream fault above.
+  on) gets 0 V at once, outside the run, and so does a sample of the run still held for its
+  reference, or arriving late: nothing is controlled after the run's end. A stream that stops
+  before the last sample is the stale-stream fault above.
 * A message whose ``frame_id`` is not a sample index is counted and dropped.
 * Soft angle limits: at or beyond ``safety.soft_max_angle`` a raising command (or at
   ``safety.soft_min_angle`` a lowering one) is replaced by 0 V, with a WARN.
@@ -268,9 +275,16 @@ class ControllerNode(SuiteNode):
             return
         self.running = True
         est = entry[_EST]
-        if est is None:
+        if est is not None:
+            assert isinstance(est, wire.JointPositions)
+            self._handle(k, entry, est)
+
+    def _handle(self, k: int, entry: list[object], est: wire.JointPositions) -> None:
+        """Sample ``k``, whose estimate ``est`` came: its command, or wait for its reference."""
+        if self.run_completed:  # a late sample of a run that has ended: 0 V, never control
+            self._close(k)
+            self._publish_zero(est)
             return
-        assert isinstance(est, wire.JointPositions)
         if entry[_VERDICT] is None:
             entry[_VERDICT] = self._check_sample(k, est)
             if entry[_VERDICT] == _ZERO:
@@ -284,14 +298,9 @@ class ControllerNode(SuiteNode):
             if (self.lockstep or not self.ran
                     or k - self._last_referenced <= self.safety.stale_periods):
                 return
-            self.no_reference += 1
-            self._close(k)
-            self._publish_zero(est)
-            if self.diag.level == OK:
-                self.diag.set(WARN, f'no reference since sample {self._last_referenced} (the '
-                                    'trajectory ended or stopped): 0 V')
+            self._no_reference(k)
             return
-        conflict = k in slots.conflicted
+        conflict = k in self._slots.conflicted
         self._close(k)
         if conflict:
             self.gate.faults += 1
@@ -302,11 +311,51 @@ class ControllerNode(SuiteNode):
             return
         self._control(est, entry[_REF])
 
+    def _no_reference(self, k: int) -> None:
+        """No reference came for ``safety.stale_periods`` samples up to sample ``k``: 0 V.
+
+        Sample ``k`` gets 0 V with its state record, and so does every earlier one still held
+        for its reference (:meth:`_close`). The law's memory (its integral) is cleared, so
+        control resumes with the references from the rig's state then, not from the one it had.
+        """
+        est = self._slots.pending[k][_EST]
+        assert isinstance(est, wire.JointPositions)
+        self.law.reset()
+        self.no_reference += 1
+        self._close(k)
+        self._publish_zero(est)
+        if self.diag.level == OK:
+            self.diag.set(WARN, f'no reference since sample {self._last_referenced} (the '
+                                'trajectory ended or stopped): 0 V')
+
     def _close(self, k: int) -> None:
-        """Sample ``k`` is handled (whatever its command)."""
-        self._slots.close(k)
+        """Sample ``k`` is handled (whatever its command), and with it every sample before it.
+
+        A sample before ``k`` still held for its reference (lost, or later than the wait) gets
+        0 V with its state record first, in sample order (:meth:`_release_held`).
+        """
+        self._release_held(self._slots.close(k))
         if self.run_end is not None and self.run_end.is_last(k):
             self.reached_last = True
+
+    def _release_held(self, forgotten: list[tuple[int, list[object]]]) -> None:
+        """0 V and a state record for each forgotten sample held for its reference, in order.
+
+        Once control has begun, every sample the controller took gets one command. Such a 0 V
+        is published just before the command of the sample that supersedes it, and the plant
+        (or rig) applies the newest command it took, so it is a record, not a dip of the valve;
+        where nothing follows (the run's end), it is the 0 V. Before the first command the run
+        has not begun: samples held then are outside it and are forgotten.
+        """
+        if not self.ran:
+            return
+        for _, entry in forgotten:
+            est = entry[_EST]
+            if est is None or entry[_VERDICT] != _CONTROL:
+                continue
+            assert isinstance(est, wire.JointPositions)
+            self.no_reference += 1
+            self._publish_zero(est)
 
     def _after_run(self, k: int, est: wire.JointPositions) -> None:
         """Sample ``k`` comes after the run's last (the rig streams on): 0 V, outside the run.
@@ -328,6 +377,8 @@ class ControllerNode(SuiteNode):
         self.run_completed = True
         self.reached_last = True
         self.deadline = None
+        # samples of the run still held for their references: 0 V, before the run's 0 V
+        self._release_held(self._slots.drain())
         if self.after_run == 0 and not self.lockstep:
             self._command(0.0)  # the valve does not hold the last sample's command
             self.zero_commands += 1
@@ -412,7 +463,7 @@ class ControllerNode(SuiteNode):
         if not self._command(0.0):
             return
         self.pub_state.publish(self._state.encode(est.stamp_ns, est.frame_id, (
-            0.0, math.nan, self.law.integral, 0.0)))
+            0.0, math.nan, self.law.integral, 0.0, math.nan)))
         self.zero_commands += 1
 
     def _control(self, est_msg: wire.JointPositions, ref_msg: object) -> None:
@@ -445,7 +496,7 @@ class ControllerNode(SuiteNode):
         if not self._command(u):
             return
         self.pub_state.publish(self._state.encode(est_msg.stamp_ns, est_msg.frame_id, (
-            u, out.s, out.integral, 1.0 if out.saturated else 0.0)))
+            u, out.s, out.integral, 1.0 if out.saturated else 0.0, out.tracking_error)))
         self.commands += 1
         if not self.ran:
             self.ran = True

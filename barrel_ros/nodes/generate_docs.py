@@ -5,13 +5,15 @@ writes, each from the one place it is defined:
 
 * ``config/suite.yaml``: every parameter of the suite's nodes with its default, read from the
   nodes themselves: each node (plant, trajectory, observer, controller with either law,
-  recorder) is constructed in this process with discovery off, exactly as it starts, and its
+  recorder, viewer) is constructed in this process with discovery off, exactly as it starts, and its
   declared parameters and descriptors are read back. A key that two or more nodes declare
   alike goes to the shared ``/**`` section; the writable (live-tuning) keys, whose start-up
   values come from the preset and may not be given in a file, are listed in a comment; keys
   set per run (:data:`PER_RUN`) are described, not given;
 * ``config/rig.yaml``: the built-in rig parameters (:func:`~barrel_ros.core.rig.__main__.
   rig_yaml_text`);
+* ``config/foxglove_layout.json``: the Foxglove layout of a run, from the contract
+  (:mod:`barrel_ros.viz.foxglove_layout`);
 * the README's generated sections, each between ``<!-- BEGIN generated: NAME -->`` and
   ``<!-- END generated: NAME -->``: the topic contract (:func:`barrel_ros.core.contract.
   markdown_table`), the control and rig parameter tables (the spec'd dataclasses), the nodes'
@@ -46,7 +48,7 @@ PER_RUN = {
             '`-p bag:=...` on the command line, so an empty value here would hide it.'),
 }
 #: The nodes of a launched run, in the file's order.
-ROLES = ('plant', 'trajectory', 'observer', 'controller', 'recorder')
+ROLES = ('plant', 'trajectory', 'observer', 'controller', 'recorder', 'viewer')
 #: Parameters rclpy declares on every node itself.
 _RCLPY_KEYS = ('use_sim_time', 'start_type_description_service')
 _WIDTH = 96
@@ -82,9 +84,10 @@ def _node_classes() -> dict[str, type]:
     from barrel_ros.nodes.plant_node import PlantNode  # noqa: PLC0415
     from barrel_ros.nodes.recorder_node import RecorderNode  # noqa: PLC0415
     from barrel_ros.nodes.trajectory_node import TrajectoryNode  # noqa: PLC0415
+    from barrel_ros.nodes.viewer_node import ViewerNode  # noqa: PLC0415
 
     return {'plant': PlantNode, 'trajectory': TrajectoryNode, 'observer': ObserverNode,
-            'controller': ControllerNode, 'recorder': RecorderNode}
+            'controller': ControllerNode, 'recorder': RecorderNode, 'viewer': ViewerNode}
 
 
 def _declared_by(cls: type, args: Sequence[str], law: str, keep: Callable[[str], bool]
@@ -136,6 +139,13 @@ def declarations() -> list[Declared]:
                 for law in others:
                     out += _declared_by(classes[role], ['-p', f'controller:={law}'], law,
                                         _in_section(law))
+            elif role == 'viewer':
+                # on a free port: constructing it serves (a viewer running here is no error)
+                from barrel_ros.nodes.viewer_node import DEFAULT_PORT  # noqa: PLC0415
+
+                out += [dataclasses.replace(d, value=DEFAULT_PORT) if d.name == 'port' else d
+                        for d in _declared_by(classes[role], ['-p', 'port:=0'], '',
+                                              lambda _n: True)]
             elif role == 'recorder':
                 out += _declared_by(classes[role], ['-p', f'bag:={tmp}/bag'], '',
                                     lambda n: n != 'bag')
@@ -186,13 +196,18 @@ def _tree_lines(entries: Sequence[Declared], indent: int) -> list[str]:
 
 
 def shared_keys(decls: Sequence[Declared]) -> set[str]:
-    """Keys two or more nodes declare read-only with one default: the ``/**`` section's."""
+    """Keys two or more nodes declare read-only alike (one default, one meaning): ``/**``'s.
+
+    Two nodes' ``batch_period`` (the recorder's and the viewer's) have one default but two
+    meanings: each stays its node's.
+    """
     by_name: dict[str, list[Declared]] = {}
     for d in decls:
         if not d.writable and d.name not in PER_RUN:
             by_name.setdefault(d.name, []).append(d)
     return {n for n, ds in by_name.items()
-            if len({d.node for d in ds}) >= 2 and len({repr(d.value) for d in ds}) == 1}
+            if len({d.node for d in ds}) >= 2 and len({repr(d.value) for d in ds}) == 1
+            and len({d.description for d in ds}) == 1}
 
 
 def _unique(decls: Sequence[Declared]) -> list[Declared]:
@@ -371,6 +386,7 @@ def replace_sections(text: str, sections: dict[str, str]) -> tuple[str, list[str
 def outputs(root: Path) -> Iterator[tuple[Path, Callable[[str], str], str]]:
     """(file, its new text from its old, what it is) of everything this module writes."""
     from barrel_ros.core.rig.__main__ import rig_yaml_text  # noqa: PLC0415
+    from barrel_ros.viz.foxglove_layout import layout_json  # noqa: PLC0415
 
     decls = declarations()
     suite = suite_yaml(decls)
@@ -378,6 +394,9 @@ def outputs(root: Path) -> Iterator[tuple[Path, Callable[[str], str], str]]:
     sections = readme_sections(decls)
     yield root / 'config' / 'suite.yaml', lambda _old: suite, 'the nodes\' parameters'
     yield root / 'config' / 'rig.yaml', lambda _old: rig, 'the built-in rig parameters'
+    foxglove = layout_json()
+    yield (root / 'config' / 'foxglove_layout.json', lambda _old: foxglove,
+           'the Foxglove layout, from the contract')
 
     def readme(old: str) -> str:
         new, missing = replace_sections(old, sections)
@@ -400,7 +419,8 @@ def main(argv: list[str] | None = None) -> int:
     stale = []
     try:
         for path, make, what in outputs(args.root):
-            old = path.read_text(encoding='utf-8')
+            old = path.read_text(encoding='utf-8') if path.exists() or path.name == 'README.md' \
+                else ''
             new = make(old)
             if new == old:
                 continue

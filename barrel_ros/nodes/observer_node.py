@@ -12,9 +12,13 @@ and the offline loop's): a sample that is impossible for this rig and its sensor
 an angle outside the mechanical range or a step faster than the rig moves, a pressure outside
 the transducers' range) gets a NaN estimate (with the values as measured, so the controller
 sees them and commands 0 V), is never integrated, raises ERROR with the reason, and breaks the
-stream; after a break (also an index jump of more than ``safety.stale_periods`` ahead or any
-jump back, or as long a silence) the observer is re-initialised from the next valid sample, as
-at start-up. A message whose ``frame_id`` is not a sample index is counted and dropped.
+stream. After invalid samples only, in sequence and no more than ``safety.stale_periods`` of
+them, the observer goes on from its state and predicts over them, as over samples the stream
+lost (re-initialised at zero velocity while the barrel moves, the law pushed it on until it had
+to brake at full scale: seen in ``test/nodes/test_faults.py``); after a longer run of them, or
+a break (an index jump of more than ``safety.stale_periods`` ahead or any jump back, or as long
+a silence), it is re-initialised from the next valid sample, as at start-up. A message whose
+``frame_id`` is not a sample index is counted and dropped.
 Samples missing in sequence (the rig's dropped frames, fewer than ``safety.stale_periods``) are
 periods the observer's prediction spans (``ExtendedStateObserver.update(..., periods)``).
 
@@ -237,15 +241,19 @@ class ObserverNode(SuiteNode):
         verdict = self.guard.sample(k, self._now(enc), *((nan, nan, nan) if conflict
                                                          else (y, p1, p2)))
         if verdict == Verdict.INVALID:
-            self.observer.reset()
+            # skipped, as a sample the stream lost: the next valid one's update predicts over
+            # it (re-initialised only if the stream stays invalid longer than stale_periods)
             reason = ('two different messages for it on one topic (a second writer?)'
                       if conflict else self.guard.reason)
-            self.diag.fault(f'sample {k}: {reason}: NaN estimate; re-initialising on the next '
-                            'valid sample')
+            self.diag.fault(f'sample {k}: {reason}: NaN estimate; skipped')
             self.pub.publish(self._est.encode(enc.stamp_ns, enc.frame_id,
                                               (nan, nan, nan, nan, y, p1, p2)))
             return
-        if verdict == Verdict.RESTART:
+        resume = self.guard.resume_periods if verdict == Verdict.RESTART else 0
+        if verdict == Verdict.RESTART and resume:
+            self.diag.set(WARN, f'stream resumed at sample {k} after invalid samples: the '
+                                f'observer predicted over {resume} periods')
+        elif verdict == Verdict.RESTART:
             if self.estimates:
                 self.restarts += 1
                 self.diag.set(WARN, f'stream restarted at sample {k} ({self.guard.reason}): '
@@ -255,7 +263,8 @@ class ObserverNode(SuiteNode):
             self.diag.set(OK, 'running')
         # in sequence, samples the stream lost (the rig's dropped frames, at most
         # safety.stale_periods) are periods the observer's prediction spans
-        periods = k - previous if verdict == Verdict.VALID and previous is not None else 1
+        periods = (resume if resume else
+                   k - previous if verdict == Verdict.VALID and previous is not None else 1)
         est = self.observer.update(y, p1, p2, periods)
         self.pub.publish(self._est.encode(enc.stamp_ns, enc.frame_id, (
             est.position, est.velocity, est.acceleration, est.disturbance, y, p1, p2)))

@@ -9,11 +9,12 @@ are polled (:meth:`~barrel_ros.nodes.runtime.SuiteNode.create_polled_subscriptio
 batch by log time and writes it. At 500 Hz that is one wake-up per batch instead of about four
 per sample.
 
-**Log times.** The bag timestamp of a per-sample message (and of diagnostics) is its header
-stamp, so a lockstep bag is identical from run to run and aligns with the offline loop's.
-Headerless messages (valve command, run config) get the time DDS received them (real time:
-``received_timestamp`` of the message info, system clock = the node's ROS time), or in
-lockstep the node's sim time when taken.
+**Log times** (:mod:`~barrel_ros.nodes.runtime.log_time`, the viewer's rule too): the bag
+timestamp of a per-sample message (and of diagnostics) is its header stamp, so a lockstep bag is
+identical from run to run and aligns with the offline loop's. Headerless messages (valve
+command, run config) get the time DDS received them (real time: ``received_timestamp`` of the
+message info, system clock = the node's ROS time), or in lockstep the node's sim time when
+taken.
 
 **Hostile input.** Every message received is written or dropped and counted, never allowed to
 break the bag: a header stamp outside what a bag can hold (negative, or beyond 2⁶³ ns) is
@@ -21,10 +22,11 @@ recorded at its receive time instead (counted in ``restamped``), a message the b
 refuses is dropped (counted in ``dropped``).
 
 The pending MCAP chunk is flushed every ``flush_period`` seconds (wall clock), so a hard kill
-loses at most about that much; SIGINT/SIGTERM drain what DDS still holds, then finalise the bag
-(summary, chunk index, ``metadata.yaml``). The bag is finalised in the node's shutdown, which
-runs in a ``finally`` (:func:`~barrel_ros.nodes.runtime.run`): an exception anywhere still
-leaves a finalised bag.
+loses at most about that much; SIGINT/SIGTERM drain what DDS still holds (until nothing the run's
+own nodes write arrived for ``drain_quiet``: in HIL the rig's sensor stream goes on and does not
+count), then finalise the bag (summary, chunk index, ``metadata.yaml``). The bag is finalised
+in the node's shutdown, which runs in a ``finally`` (:func:`~barrel_ros.nodes.runtime.run`): an
+exception anywhere still leaves a finalised bag.
 """
 
 from __future__ import annotations
@@ -49,8 +51,14 @@ from barrel_ros.core.config import spec
 from barrel_ros.nodes import conversions
 from barrel_ros.nodes.runtime.diagnostics import ERROR, OK, WARN, Diagnostics
 from barrel_ros.nodes.runtime.exits import EXIT_FAILURE, RunError, StartupError
+from barrel_ros.nodes.runtime.log_time import STAMPED, LogTimes
 from barrel_ros.nodes.runtime.loop import run
-from barrel_ros.nodes.runtime.params import MODES, declare_run_id, declare_section, declare_string
+from barrel_ros.nodes.runtime.params import (
+    declare_mode,
+    declare_run_id,
+    declare_section,
+    declare_string,
+)
 from barrel_ros.nodes.runtime.polled import take_all
 from barrel_ros.nodes.runtime.suite_node import SuiteNode
 
@@ -66,12 +74,8 @@ MSG_TYPES: dict[str, Any] = {
     'std_msgs/msg/String': String,
     'diagnostic_msgs/msg/DiagnosticArray': DiagnosticArray,
 }
-_STAMPED = {'sensor_msgs/msg/JointState', 'sensor_msgs/msg/FluidPressure',
-            'diagnostic_msgs/msg/DiagnosticArray'}
 #: Subscriber history depth: the recorder must never drop a sample while it catches up.
 DEPTH = 5000
-#: Log times a bag can hold: MCAP stores them as unsigned 64-bit, rosbags as signed [ns].
-_MAX_LOG_NS = 2**63 - 1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,7 +85,8 @@ class RecorderSettings:
     Attributes:
         flush_period: Chunk flush period (wall clock) [s].
         batch_period: Period of taking and writing queued messages (wall clock) [s].
-        drain_quiet: On stop, record until nothing arrived for this long [s].
+        drain_quiet: On stop, record until nothing the run's nodes write arrived for this long
+            [s] (the rig's own stream in HIL does not count).
         drain_timeout: On stop, longest drain [s].
     """
 
@@ -90,8 +95,8 @@ class RecorderSettings:
     batch_period: float = spec(0.02, 's', (0.001, 1.0), 'designed',
                                'Take and write what DDS has queued this often (wall clock)')
     drain_quiet: float = spec(0.3, 's', (0.01, 10.0), 'designed',
-                              'On stop: keep recording until no sample or command arrived '
-                              'for this long')
+                              "On stop: keep recording until nothing the run's nodes write "
+                              "(the rig's stream in HIL aside) arrived for this long")
     drain_timeout: float = spec(10.0, 's', (0.0, 600.0), 'designed',
                                 'On stop: longest time spent draining')
 
@@ -119,11 +124,9 @@ class RecorderNode(SuiteNode):
             raise StartupError(f'recorder: {err}') from err
         self.bag = bag
         self.received = 0
-        self.restamped = 0
         self.dropped = 0
-        self.lockstep = declare_string(
-            self, 'mode', 'realtime', 'Time mode (lockstep: headerless messages get sim time)',
-            choices=MODES) == 'lockstep'
+        self.lockstep = declare_mode(self) == 'lockstep'
+        self.log_times = LogTimes(self, self.lockstep)
         self.run_id = declare_run_id(self)
         self._last_rx = time.monotonic()
         self._inputs: list[tuple[int, contract.Topic, bool, Any]] = []
@@ -133,11 +136,18 @@ class RecorderNode(SuiteNode):
                                  if topic.per_sample or topic is contract.VALVE_COMMAND
                                  or topic is contract.DIAGNOSTICS else topic.qos.depth)
             sub = self.create_polled_subscription(MSG_TYPES[topic.msgtype], topic.name, qos)
-            self._inputs.append((order, topic, topic.msgtype in _STAMPED, sub))
+            self._inputs.append((order, topic, topic.msgtype in STAMPED, sub))
             if topic is not contract.DIAGNOSTICS:
                 subs.append((topic, sub))
         self.diag = Diagnostics(self, 'barrel_ros/recorder')
         self.setup_links(self.diag, [], subs)
+        #: The topics whose quiet ends the drain on stop: those the run's own nodes write. In
+        #: HIL the rig's sensors stream on after the run (no plant among ``suite_nodes``); a
+        #: drain that waited for them to go quiet ran its whole ``drain_timeout`` (10 s) and
+        #: filled the bag with samples from after the run.
+        self._run_written = frozenset(
+            t.name for t in contract.RECORDED if t is not contract.DIAGNOSTICS
+            and (not self.suite_nodes or t.publisher in self.suite_nodes))
         self.diag.refresh = self._refresh
         self.create_timer(self.flush_period, self._flush,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -166,27 +176,18 @@ class RecorderNode(SuiteNode):
             except OSError as err:
                 raise RunError(f'recorder: cannot write {self.bag}: {err}') from err
         self.received += len(batch)
-        if any(m[2] != contract.DIAGNOSTICS.name for m in batch):
+        if any(m[2] in self._run_written for m in batch):
             self._last_rx = time.monotonic()
         return len(batch)
 
     def _take_batch(self) -> list[tuple[int, int, str, bytes]]:
         """``(log time [ns], topic order, topic, CDR bytes)`` of every queued message."""
         batch: list[tuple[int, int, str, bytes]] = []
-        clock_now: int | None = None
+        log_time = self.log_times.of
+        self.log_times.new_batch()
         for order, topic, stamped, sub in self._inputs:
             for data, info in take_all(sub):
-                stamp = conversions.raw_stamp_ns(data) if stamped else None
-                if stamp is not None and not 0 <= stamp <= _MAX_LOG_NS:
-                    self.restamped += 1
-                    stamp = None
-                if stamp is None:
-                    if self.lockstep:
-                        if clock_now is None:
-                            clock_now = self.get_clock().now().nanoseconds
-                        stamp = clock_now
-                    else:
-                        stamp = int(info['received_timestamp'])
+                stamp = log_time(topic, data, info)
                 if topic is contract.RUN_CONFIG:
                     self._check_run_config(data)
                 batch.append((stamp, order, topic.name, data))
@@ -215,7 +216,8 @@ class RecorderNode(SuiteNode):
 
     def _refresh(self) -> None:
         self.diag.values = {'bag': self.bag, 'messages': str(self.received),
-                            'restamped': str(self.restamped), 'dropped': str(self.dropped),
+                            'restamped': str(self.log_times.restamped),
+                            'dropped': str(self.dropped),
                             **{t: str(n) for t, n in self.writer.counts.items()}}
 
     def _flush(self) -> None:

@@ -10,8 +10,8 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from barrel_ros.bag.errors import BagError
-from barrel_ros.bag.offline import record_offline
-from barrel_ros.bag.reader import read_bag
+from barrel_ros.bag.offline import DIAGNOSTICS_EVERY, record_offline
+from barrel_ros.bag.reader import read_bag, read_statuses
 from barrel_ros.core import contract
 from barrel_ros.core.rig.params import RigParameters
 from barrel_ros.core.run_config import RunConfig
@@ -147,3 +147,16 @@ def test_the_runs_named_signals_are_the_bags_topics_field_by_field(tmp_path: Pat
                                    err_msg=name)
     assert np.ptp(result.reference_velocity) > 0.0  # the check is not between zeros
     assert np.ptp(result.estimate_disturbance) > 0.0
+
+
+def test_the_recorded_statuses_read_back_with_their_stamps_levels_and_values(
+        bag: Path, tmp_path: Path) -> None:
+    statuses = read_statuses(bag)
+    samples = [int(s.values['sample']) for s in statuses]
+    assert samples == list(range(0, samples[-1] + 1, DIAGNOSTICS_EVERY))
+    assert len(samples) > 1
+    assert {s.name for s in statuses} == {'barrel_ros/offline_loop'}
+    assert all(s.level in (0, 1) and s.message in ('running', 'saturated') for s in statuses)
+    assert all(s.stamp_ns == k * 2_000_000 for s, k in zip(statuses, samples, strict=True))
+    with pytest.raises(BagError, match='no such bag'):
+        read_statuses(tmp_path / 'missing')

@@ -95,6 +95,7 @@ def refusal_problems(name: str, option: str, shown: str, value: str,
 def test_every_numeric_option_is_checked_against_its_declared_range(
         name: str, option: str, shown: str, legal: str, code: int, bag: Path,
         tmp_path: Path) -> None:
+    del legal, code  # (test_the_legal_extremes_of_every_numeric_option_run)
     def refuse(i: int) -> subprocess.CompletedProcess[str]:
         return run([*command(name, bag, tmp_path / f'bad{i}'), f'{option}={BAD[i]}'], tmp_path)
 
@@ -103,11 +104,21 @@ def test_every_numeric_option_is_checked_against_its_declared_range(
     problems = [p for v, proc in zip(BAD, procs, strict=True)
                 for p in refusal_problems(name, option, shown, v, proc)]
     assert not problems, '\n'.join(problems)
-    # the legal extreme runs (wait_for_rig: times out, there is no rig)
-    proc = run([*command(name, bag, tmp_path / 'legal'), f'{option}={legal}'], tmp_path)
+
+
+@pytest.mark.parametrize('name', sorted({o[0] for o in OPTIONS}))
+def test_the_legal_extremes_of_every_numeric_option_run(name: str, bag: Path,
+                                                        tmp_path: Path) -> None:
+    # every option of the executable at its legal extreme, in one run (one run per option
+    # cost the test command 10 runs more, 25 s; a refusal names its option, so a combined
+    # run still says which one; wait_for_rig: times out, there is no rig)
+    options = [(option, legal, code) for n, option, _, legal, code in OPTIONS if n == name]
+    proc = run([*command(name, bag, tmp_path / 'legal'),
+                *(f'{option}={legal}' for option, legal, _ in options)], tmp_path)
     assert 'Traceback' not in proc.stdout + proc.stderr, proc.stderr
-    assert proc.returncode == code, proc.stdout + proc.stderr
-    assert f'argument {option}' not in proc.stderr
+    assert proc.returncode == options[0][2], proc.stdout + proc.stderr
+    for option, _, _ in options:
+        assert f'argument {option}' not in proc.stderr, proc.stderr
 
 
 #: Values that parse but cannot run, and what the one line must say.

@@ -105,16 +105,37 @@ def procs(ros_env: dict[str, str], tmp_path: Path) -> Iterator[Processes]:
     p.cleanup()
 
 
-def launch(procs: Processes, *args: str, log: str = 'launch') -> subprocess.Popen[str]:
-    """Start scripts/barrel_launch with ``args`` in its own session."""
+def launch(procs: Processes, *args: str, log: str = 'launch',
+           free_domain: bool = False) -> subprocess.Popen[str]:
+    """Start scripts/barrel_launch with ``args`` in its own session.
+
+    On the test's own domain unless ``args`` name one, or ``free_domain``: then no domain is
+    given and the launch picks a free one as a user's does (its probe watches each candidate
+    for 1 s, so a test pays that only where the domain choice is what it tests).
+    """
+    if '--domain' not in args and not free_domain:
+        args = ('--domain', procs.env['ROS_DOMAIN_ID'], *args)
     return procs.start(['bash', str(LAUNCH), *args], log)
 
 
-def run_launch(procs: Processes, *args: str, timeout: float = 120.0) -> tuple[int, str]:
+def run_launch(procs: Processes, *args: str, timeout: float = 120.0,
+               free_domain: bool = False) -> tuple[int, str]:
     """Run scripts/barrel_launch to the end; return (exit status, output)."""
-    proc = launch(procs, *args)
+    proc = launch(procs, *args, free_domain=free_domain)
     rc = proc.wait(timeout=timeout)
     return rc, procs.output('launch')
+
+
+def assert_ended_at_startup(rc: int, out: str, line: str) -> None:
+    """A launch a node's configuration error ended: exit 2, that one line, every process
+    stopped by its first SIGINT (one still in its imports too: a lost SIGINT cost 20 s and a
+    SIGTERM), and no tracking summary of a run that never ran."""
+    assert rc == 2, out
+    assert line in out, out
+    assert 'did not stop on SIGINT' not in out, out
+    assert 'analyze:' not in out, out
+    assert 'metrics:' not in out, out
+    assert 'Traceback' not in out, out
 
 
 def processes_mentioning(text: str) -> list[int]:

@@ -4,7 +4,8 @@ Like ``stray_writer.py`` (a separate process, its own node ``stray_topics``, typ
 messages), but it writes where ``stray_writer.py`` does not: the estimate (a second observer),
 the reference (a second trajectory) and consecutive far-ahead sensor samples (a second rig
 stream). It listens to the encoder and, when it sees sample ``AT`` of a fault
-``KIND@AT[=VALUE]``, publishes:
+``KIND@AT[=VALUE]`` (shifted, with every fault, if it joined the domain late:
+``stray_harness.py``), publishes:
 
 * ``estimate@K=V``: one estimate for sample ``K + LEAD`` (ahead of the observer's) with
   ξ̂1 = V [rad], ξ̂2 = ξ̂3 = d̂ = 0 and the *plausible* measured sample (the latest encoder angle,
@@ -14,27 +15,24 @@ stream). It listens to the encoder and, when it sees sample ``AT`` of a fault
   (the latest angle, pressures at rest).
 
 On SIGINT/SIGTERM (or a second after the last fault) it writes ``--out`` (JSON): every fault
-with the sample index it targeted.
+with the sample index it went out at and the one it targeted. When the faults go out and how
+the writer joins the domain: ``stray_harness.py``.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import signal
 import sys
-import time
-from pathlib import Path
 
-import rclpy
+from builtin_interfaces.msg import Time
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
-from sensor_msgs.msg import FluidPressure, JointState
+from rclpy.publisher import Publisher
+from sensor_msgs.msg import JointState
+from stray_harness import HOLD_PA, HOLD_PB, WRITE, Fault, Schedule, SensorWriters, arguments, run
 
+#: How far ahead of the sample it saw a stray estimate or sample pair goes [samples] (these
+#: faults are found by the second writer itself or by the index jump, not by winning a race
+#: with the real sample, which ``stray_writer.py`` needs its 10 for).
 LEAD = 3
-#: Plausible absolute port pressures (the rig holding near 20°) [Pa].
-HOLD_PA, HOLD_PB = 1.3e6, 5.9e6
 ATM = 101325.0
 FAR = 1_000_000
 EST_NAMES = ['xi1', 'xi2', 'xi3', 'd_hat', 'theta_measured', 'p1', 'p2']
@@ -42,102 +40,52 @@ REF_NAMES = ['xd', 'xd_dot', 'xd_ddot', 'xd_dddot']
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser()
-    parser.add_argument('--out', type=Path, required=True)
-    parser.add_argument('faults', nargs='+', help='KIND@AT[=VALUE]')
-    args = parser.parse_args()
-    faults: list[tuple[str, int, str]] = []
-    for spec in args.faults:
-        kind, _, rest = spec.partition('@')
-        at, _, value = rest.partition('=')
-        faults.append((kind, int(at), value))
-    faults.sort(key=lambda f: f[1])
-    stop: list[int] = []
-    signal.signal(signal.SIGINT, lambda s, f: stop.append(s))
-    signal.signal(signal.SIGTERM, lambda s, f: stop.append(s))
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    node = Node('stray_topics')
-    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-    listen = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+    out, faults = arguments(__doc__)
     # only the writers its faults need: a writer on a control-path topic stops the run at once
-    kinds = {kind for kind, _, _ in faults}
-    pub_est = node.create_publisher(JointState, '/barrel/estimate', qos) \
-        if 'estimate' in kinds else None
-    pub_ref = node.create_publisher(JointState, '/barrel/reference', qos) \
-        if 'refs' in kinds else None
-    pub_enc = node.create_publisher(JointState, '/barrel/encoder', qos)
-    pub_pa = node.create_publisher(FluidPressure, '/barrel/pressure_a', qos)
-    pub_pb = node.create_publisher(FluidPressure, '/barrel/pressure_b', qos)
-    latest: dict[str, object] = {}
-    done: list[dict[str, object]] = []
-    ours: set[str] = set()
+    kinds = {f.kind for f in faults}
+    sensors: list[SensorWriters] = []
+    others: dict[str, Publisher] = {}
 
-    def sample(frame: str, stamp: object, angle: float) -> None:
-        m_enc = JointState(name=['barrel_elevation'], position=[angle])
-        m_pa = FluidPressure(fluid_pressure=HOLD_PA)
-        m_pb = FluidPressure(fluid_pressure=HOLD_PB)
-        for msg in (m_enc, m_pa, m_pb):
-            msg.header.stamp = stamp
-            msg.header.frame_id = frame
-        ours.add(frame)
-        pub_enc.publish(m_enc)
-        pub_pa.publish(m_pa)
-        pub_pb.publish(m_pb)
+    def make_writers(node: Node) -> None:
+        if 'estimate' in kinds:
+            others['est'] = node.create_publisher(JointState, '/barrel/estimate', WRITE)
+        if 'refs' in kinds:
+            others['ref'] = node.create_publisher(JointState, '/barrel/reference', WRITE)
+        sensors.append(SensorWriters(node))
 
-    def inject(kind: str, k: int, value: str) -> None:
-        enc = latest['enc']
-        assert isinstance(enc, JointState)
+    def matched() -> bool:
+        # the estimate's and the reference's readers: the controller and the recorder at least
+        return sensors[0].matched() and all(
+            p.get_subscription_count() >= 2 for p in others.values())
+
+    def publish(name: str, msg: JointState, stamp: Time, frame: str) -> None:
+        msg.header.stamp = stamp
+        msg.header.frame_id = frame
+        others[name].publish(msg)
+
+    def inject(fault: Fault, k: int, enc: JointState) -> tuple[dict[str, object], list[str]]:
         angle = float(enc.position[0])
         stamp = enc.header.stamp
         target = k + LEAD
-        if kind == 'estimate':
-            msg = JointState(name=EST_NAMES, position=[
-                float(value), 0.0, 0.0, 0.0, angle, HOLD_PA - ATM, HOLD_PB - ATM])
-            msg.header.stamp = stamp
-            msg.header.frame_id = str(target)
-            assert pub_est is not None
-            pub_est.publish(msg)
-        elif kind == 'refs':
-            target = FAR
-            assert pub_ref is not None
-            for i in range(int(value)):
-                msg = JointState(name=REF_NAMES, position=[angle, 0.0, 0.0, 0.0])
-                msg.header.stamp = stamp
-                msg.header.frame_id = str(FAR + i)
-                pub_ref.publish(msg)
-        elif kind == 'pair':
-            target = k + LEAD + int(value)
-            sample(str(target), stamp, angle)
-            sample(str(target + 1), stamp, angle)
-        else:
-            raise SystemExit(f'unknown fault kind {kind!r}')
-        done.append({'kind': kind, 'at': k, 'value': value, 'target': target})
+        if fault.kind == 'estimate':
+            publish('est', JointState(name=EST_NAMES, position=[
+                float(fault.value), 0.0, 0.0, 0.0, angle, HOLD_PA - ATM, HOLD_PB - ATM]),
+                stamp, str(target))
+            return {'target': target}, [str(target)]
+        if fault.kind == 'refs':
+            frames = [str(FAR + i) for i in range(int(fault.value))]
+            for frame in frames:
+                publish('ref', JointState(name=REF_NAMES, position=[angle, 0.0, 0.0, 0.0]),
+                        stamp, frame)
+            return {'target': FAR}, frames
+        if fault.kind == 'pair':
+            target = k + LEAD + int(fault.value)
+            sensors[0].sample(str(target), stamp, angle)
+            sensors[0].sample(str(target + 1), stamp, angle)
+            return {'target': target}, [str(target), str(target + 1)]
+        raise SystemExit(f'unknown fault kind {fault.kind!r}')
 
-    def on_encoder(msg: JointState) -> None:
-        if msg.header.frame_id in ours:
-            return
-        latest['enc'] = msg
-        k = int(msg.header.frame_id)
-        # faults only once the suite's readers have matched our writers
-        pubs = [p for p in (pub_est, pub_ref, pub_enc, pub_pa, pub_pb) if p is not None]
-        matched = min(p.get_subscription_count() for p in pubs) >= 2
-        while matched and faults and k >= faults[0][1]:
-            kind, _, value = faults.pop(0)
-            inject(kind, k, value)
-            latest['last'] = time.monotonic()
-
-    node.create_subscription(JointState, '/barrel/encoder', on_encoder, listen)
-    try:
-        while not stop:
-            rclpy.spin_once(node, timeout_sec=0.05)
-            last = latest.get('last')
-            if not faults and isinstance(last, float) and time.monotonic() - last > 1.0:
-                break
-    finally:
-        args.out.write_text(json.dumps(done), encoding='utf-8')
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run('stray_topics', out, Schedule(faults), matched, inject, make_writers)
 
 
 if __name__ == '__main__':

@@ -19,13 +19,10 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import Any
 
 import pytest
-from rosbags.rosbag2 import Reader
 
-from barrel_ros.bag.encode import TYPESTORE
-from barrel_ros.core import contract
+from barrel_ros.bag.reader import read_statuses
 
 from .conftest import Processes, run_launch
 from .test_hil import hil_run
@@ -33,7 +30,10 @@ from .test_hil import hil_run
 EMULATED = ('plant', 'trajectory', 'observer', 'controller', 'recorder')
 #: What the safety rules report when a node or the stream stalls mid-run (a loaded machine).
 STALL_FAULTS = ('no sensor sample for', 'no valid valve command for', 'sensor stream is stale',
-                'the stream broke')
+                'the stream broke',
+                # the controller's recovery from such a fault (ERROR until control resumes;
+                # any other fault it would follow fails the test by itself)
+                'not controlling: recovering')
 _LINE = re.compile(r'^\[(\w+)\] \[(\d+\.\d+)\] \[(\w+)\]: (.*)$')
 
 
@@ -61,16 +61,7 @@ def run_complete_at(logs: Path) -> float:
 
 def statuses(bag: Path) -> list[tuple[float, str, int, str]]:
     """Every status recorded on /diagnostics: (stamp [s], name, level, message)."""
-    out = []
-    with Reader(bag) as reader:
-        conns = [c for c in reader.connections if c.topic == contract.DIAGNOSTICS.name]
-        for conn, _, raw in reader.messages(connections=conns):
-            msg: Any = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
-            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-            for s in msg.status:
-                level = s.level if isinstance(s.level, int) else int.from_bytes(s.level, 'little')
-                out.append((stamp, s.name, level, s.message))
-    return out
+    return [(s.stamp_ns * 1e-9, s.name, s.level, s.message) for s in read_statuses(bag)]
 
 
 def assert_clean(bag: Path, nodes: tuple[str, ...], *, realtime: bool) -> None:

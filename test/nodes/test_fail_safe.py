@@ -68,11 +68,14 @@ def first_zero_after(rig: dict[str, object], t_ns: int) -> float:
     pytest.fail('the rig never received 0 V after the cause')
 
 
-def controlled_run(procs: Processes, ros_env: dict[str, str], tmp_path: Path, *extra: str
+def controlled_run(procs: Processes, ros_env: dict[str, str], tmp_path: Path, *extra: str,
+                   duration: str = '90'
                    ) -> tuple[Path, Path, subprocess.Popen[str], subprocess.Popen[str]]:
+    """A HIL run against the stand-in rig, returned once the rig got 300 non-zero commands:
+    (bag, the rig's record file, the launch, the rig)."""
     bag = tmp_path / 'bag'
     proc = launch(procs, '--hil', '--domain', ros_env['ROS_DOMAIN_ID'], '--discovery',
-                  'LOCALHOST', '--hil-timeout', '60', '--duration', '90', '--bag', str(bag),
+                  'LOCALHOST', '--hil-timeout', '60', '--duration', duration, '--bag', str(bag),
                   '--no-summary', *extra)
     wait_for(lambda: 'waiting up to' in procs.output('launch') or proc.poll() is not None, 60,
              'the launch script to wait for the rig')

@@ -13,7 +13,14 @@ from pathlib import Path
 
 import pytest
 
-from .conftest import PYTHON, Processes, exe, processes_mentioning, run_launch
+from .conftest import (
+    PYTHON,
+    Processes,
+    assert_ended_at_startup,
+    exe,
+    processes_mentioning,
+    run_launch,
+)
 
 
 @pytest.mark.parametrize(('args', 'message'), [
@@ -55,8 +62,8 @@ def test_a_configuration_error_in_a_group_names_the_node_and_exits_2(
     bag = tmp_path / 'bag'
     rc, out = run_launch(procs, '--group', 'observer+controller', '--params-file', str(params),
                          '--bag', str(bag), '--duration', '2')
-    assert rc == 2, out
-    assert "barrel_launch: controller: parameter 'safety.stale_periods' must be" in out, out
+    assert_ended_at_startup(rc, out, "barrel_launch: controller: parameter "
+                                     "'safety.stale_periods' must be")
     assert processes_mentioning(f'{bag}.logs') == []
 
 

@@ -70,6 +70,11 @@ def test_hil_launch_closes_the_loop_with_a_separate_rig_process(
     k0 = int(ref.index[0])
     run = list(range(k0, k0 + 1000))
     assert ref.index.tolist() == run
+    # the rig streams on after the run: the recorder's drain on stop ends once the run's own
+    # nodes went quiet, not the rig (waiting for the rig, it ran its 10 s timeout and the bag
+    # held 5000 samples from after the run); 5 s of stream at most, for a loaded machine
+    after = int(np.count_nonzero(ros[contract.ENCODER.name].index > run[-1]))
+    assert after < 2500, f'{after} rig samples recorded after the run'
     state = ros[contract.CONTROLLER_STATE.name]
     assert np.all(np.diff(state.index) > 0)
     state_k, state_u = state.index.tolist(), state.column('u').tolist()
@@ -129,7 +134,7 @@ def test_hil_without_the_rig_times_out_clearly_and_leaves_nothing_running(
 
 
 def test_hil_requires_an_explicit_domain(procs: Processes, tmp_path: Path) -> None:
-    proc = launch(procs, '--hil', '--bag', str(tmp_path / 'bag'))
+    proc = launch(procs, '--hil', '--bag', str(tmp_path / 'bag'), free_domain=True)
     assert proc.wait(timeout=60) == 2
     assert '--hil requires --domain' in procs.output('launch')
     assert not (tmp_path / 'bag').exists()

@@ -13,7 +13,7 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
-from .conftest import Processes, exe, launch, run_launch, wait_for
+from .conftest import Processes, assert_ended_at_startup, exe, launch, run_launch, wait_for
 
 
 def _started(logs: Path) -> bool:
@@ -79,13 +79,10 @@ def test_a_wrong_typed_or_unknown_parameter_in_a_file_ends_the_launch_with_statu
     typed = tmp_path / 'typed.yaml'
     typed.write_text('/**:\n  ros__parameters:\n    safety:\n      max_rate: "fast"\n')
     rc, out = run_launch(procs, '--params-file', str(typed), '--bag', str(tmp_path / 'a'))
-    assert rc == 2, out
-    assert "parameter 'safety.max_rate' must be a floating-point number in rad/s, got string" \
-        in out, out
+    assert_ended_at_startup(rc, out, "parameter 'safety.max_rate' must be a floating-point "
+                                     'number in rad/s, got string')
     typo = tmp_path / 'typo.yaml'
     typo.write_text('controller:\n  ros__parameters:\n    safety:\n      stale_period: 10\n')
     rc, out = run_launch(procs, '--params-file', str(typo), '--bag', str(tmp_path / 'b'))
-    assert rc == 2, out
-    assert "unknown parameter 'safety.stale_period' (did you mean 'safety.stale_periods'?)" \
-        in out, out
-    assert 'Traceback' not in out
+    assert_ended_at_startup(rc, out, "unknown parameter 'safety.stale_period' (did you mean "
+                                     "'safety.stale_periods'?)")

@@ -114,3 +114,17 @@ def test_estimates_from_before_the_first_reference_do_not_starve_the_run() -> No
             joined += 1
             slots.close(k)
     assert joined == 1000, f'only {joined} of 1000 samples found their reference'
+
+
+def test_closing_a_sample_names_the_held_ones_it_forgets_but_not_for_a_stray_far_ahead() -> None:
+    """The controller gives every sample it forgets on closing a later one its 0 V: the join
+    table names them (those before the closed sample, in order), and none for a stray far
+    ahead, which is forgotten alone while the live stream's samples stay."""
+    slots = SampleSlots(3, 64)
+    for k in (10, 11, 12, 14):
+        slots.put(k, _EST, 'est')
+    slots.put(15, _REF, 'ref')  # published ahead
+    assert [i for i, _ in slots.close(12)] == [10, 11]
+    slots.put(1_000_000, _EST, 'stray')
+    assert slots.close(1_000_000) == []
+    assert sorted(slots.pending) == [14, 15]

@@ -8,6 +8,9 @@ each of them got its command (recorded, and back at the plant) and that the run 
 from __future__ import annotations
 
 import json
+import os
+import signal
+import time
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +19,8 @@ from barrel_ros.bag.reader import read_bag
 from barrel_ros.core import contract
 from barrel_ros.core.rig.params import RigParameters
 
-from .conftest import Processes, run_launch
+from .conftest import Processes, launch, run_launch, wait_for
+from .test_fail_safe import node_pid
 from .test_hil import match_in_order
 from .test_safety import diagnostics
 
@@ -49,8 +53,9 @@ def test_realtime_run_closes_the_loop_and_records_every_topic(
     probe = tmp_path / 'latency.json'  # the benchmarks' latency probe, on as they run it
     params = tmp_path / 'probe.yaml'
     params.write_text(f"plant:\n  ros__parameters:\n    latency_log: '{probe}'\n")
+    # a user's launch: no --domain, a free one is probed for and locked
     rc, out = run_launch(procs, '--mode', 'realtime', '--duration', '1.5', '--seed', '2',
-                         '--bag', str(bag), '--params-file', str(params))
+                         '--bag', str(bag), '--params-file', str(params), free_domain=True)
     assert rc == 0, out
     ros = read_bag(bag)
     samples = 750
@@ -101,8 +106,8 @@ def test_realtime_run_closes_the_loop_and_records_every_topic(
     # deep (the contract's), emptied at every tick, so a burst of more than 10 commands
     # between two ticks overwrites the oldest. Bursts happen: the trajectory publishes the
     # references of samples 0 … 20 (its preview) and the next ones only after it checked the
-    # rest of the trajectory (20–35 ms idle, longer on a loaded machine, in a process that is
-    # not real-time scheduled), so the controller waits at sample 21, then catches up at
+    # rest of the trajectory (20–35 ms idle, longer on a loaded machine, measured before its
+    # process was real-time scheduled), so the controller waits at sample 21, then catches up at
     # once. That happened in 7 of 21 runs alongside a busy loop on one core and in 1 of 13
     # without (bursts of 11–20 commands from sample 21 on, after waits of up to 47 ms; 0 to
     # 5 commands lost). An overwritten command is one the plant would not have applied (a
@@ -123,3 +128,44 @@ def test_realtime_run_closes_the_loop_and_records_every_topic(
     logs = ''.join(f.read_text() for f in Path(f'{bag}.logs').glob('*.log') if not f.is_symlink())
     assert 'not acknowledged' not in logs
     assert 'not every subscriber acknowledged' not in logs
+
+
+#: How long the recorder is frozen [s]: 250 samples, half of what the real-time writers hold
+#: (``runtime/qos.py``, 500) and 25 times the contract's 10.
+RECORDER_FREEZE = 0.5
+
+
+def test_a_recorder_frozen_mid_run_still_records_every_sample_the_plant_published(
+        procs: Processes, tmp_path: Path) -> None:
+    """The recorder's process stopped (SIGSTOP) for 0.5 s mid-run, then continued: what a
+    recorder starved on a loaded machine is. Its reliable readers are repaired from the
+    writers' history (with the contract's 10 samples it lost up to 319 of 10 000 encoder
+    samples beside two busy loops), so the bag still holds every sample the plant published."""
+    bag = tmp_path / 'bag'
+    logs = Path(f'{bag}.logs')
+    run = launch(procs, '--mode', 'realtime', '--duration', '3', '--bag', str(bag),
+                 '--no-summary')
+
+    def sampling() -> bool:
+        plant = logs / 'plant.log'
+        return run.poll() is not None or (plant.is_file() and 'sample 0' in plant.read_text())
+
+    wait_for(sampling, 90, 'the plant to start the run')
+    time.sleep(0.8)
+    recorder = node_pid(logs, 'recorder')
+    os.kill(recorder, signal.SIGSTOP)
+    try:
+        time.sleep(RECORDER_FREEZE)
+    finally:
+        os.kill(recorder, signal.SIGCONT)
+    assert run.wait(timeout=120) == 0, procs.output('launch')
+    ros = read_bag(bag)
+    plant = [v for name, _, _, v in diagnostics(bag) if name == 'barrel_ros/plant'][-1]
+    published = 1500 - int(plant['dropped_samples'])
+    encoder = set(ros[contract.ENCODER.name].index.tolist())
+    for topic in (contract.ENCODER, contract.PRESSURE_A, contract.PRESSURE_B,
+                  contract.GROUND_TRUTH):
+        missing = sorted(encoder - set(ros[topic.name].index.tolist()))
+        assert len(ros[topic.name]) == published, (
+            f'{topic.name}: {len(ros[topic.name])} of {published} samples recorded; '
+            f'missing beside the encoder: {missing[:5]}..{missing[-5:]} ({len(missing)})')

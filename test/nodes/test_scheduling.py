@@ -1,5 +1,6 @@
-"""Real-time scheduling: SCHED_FIFO for the control path by default where permitted, said in one
-line; ``--no-rt`` turns it off; the recorder and the trajectory always run normally."""
+"""Real-time scheduling: SCHED_FIFO for the control path by default where permitted, and for the
+trajectory below it (the references the controller waits for), said in one line; ``--no-rt``
+turns it off; a recorder in a process of its own (the default) always runs normally."""
 
 from __future__ import annotations
 
@@ -11,9 +12,9 @@ import pytest
 from .conftest import Processes, launch, processes_mentioning, wait_for
 
 
-def _policies(logs: Path) -> dict[str, int]:
-    """Scheduling policy of the process holding each node of the run."""
-    out: dict[str, int] = {}
+def _policies(logs: Path) -> dict[str, tuple[int, int]]:
+    """Scheduling policy and real-time priority of the process holding each node of the run."""
+    out: dict[str, tuple[int, int]] = {}
     for pid in processes_mentioning(str(logs)):
         cmd = Path(f'/proc/{pid}/cmdline').read_bytes().decode(errors='replace').split('\0')
         head = cmd[:cmd.index('--ros-args')] if '--ros-args' in cmd else []
@@ -23,13 +24,34 @@ def _policies(logs: Path) -> dict[str, int]:
         name = head[exe[0]].rsplit('/', 1)[1]
         members = [c for c in head[exe[0] + 1:] if not c.startswith('-')]
         for node in members if name == 'group' else [name]:
-            out[node] = os.sched_getscheduler(pid)
+            out[node] = os.sched_getscheduler(pid), os.sched_getparam(pid).sched_priority
     return out
 
 
-@pytest.mark.parametrize('args', [[], ['--no-rt']])
-def test_the_control_path_runs_under_sched_fifo_by_default_and_normally_with_no_rt(
-        procs: Processes, tmp_path: Path, args: list[str]) -> None:
+FIFO, OTHER = os.SCHED_FIFO, os.SCHED_OTHER
+
+
+@pytest.mark.parametrize(('args', 'want', 'line'), [
+    # the default: the control path at 20, the trajectory alone at 1, the recorder alone
+    # runs normally
+    ([], {'plant': (FIFO, 20), 'observer': (FIFO, 20), 'controller': (FIFO, 20),
+          'trajectory': (FIFO, 1), 'recorder': (OTHER, 0)},
+     'real-time scheduling: SCHED_FIFO priority 20 for the control path (plant, observer, '
+     'controller), 1 for the trajectory once it started'),
+    # priorities given; a recorder in the trajectory's process runs as the trajectory does
+    (['--group', 'observer+controller,trajectory+recorder', '--rt-priority', '15',
+      '--trajectory-priority', '7'],
+     {'plant': (FIFO, 15), 'observer': (FIFO, 15), 'controller': (FIFO, 15),
+      'trajectory': (FIFO, 7), 'recorder': (FIFO, 7)},
+     'SCHED_FIFO priority 15 for the control path (plant, observer, controller), 7 for the '
+     'trajectory once it started'),
+    (['--no-rt'], dict.fromkeys(('plant', 'observer', 'controller', 'trajectory', 'recorder'),
+                                (OTHER, 0)),
+     'real-time scheduling off (--no-rt)'),
+], ids=['default', 'trajectory+recorder', 'no-rt'])
+def test_the_control_path_and_the_trajectory_run_under_sched_fifo_by_default_not_with_no_rt(
+        procs: Processes, tmp_path: Path, args: list[str], want: dict[str, tuple[int, int]],
+        line: str) -> None:
     bag = tmp_path / 'bag'
     logs = Path(f'{bag}.logs')
     proc = launch(procs, '--duration', '30', '--bag', str(bag), '--no-summary', *args)
@@ -39,16 +61,20 @@ def test_the_control_path_runs_under_sched_fifo_by_default_and_normally_with_no_
         return proc.poll() is not None or (plant.is_file() and 'sample 0' in plant.read_text())
 
     wait_for(running, 90, 'the run to start')
-    policies = _policies(logs)
-    assert set(policies) >= {'plant', 'observer', 'controller', 'trajectory', 'recorder'}, \
-        policies
+    assert _policies(logs) == want
     out = procs.output('launch')
-    fifo = not args
-    want = os.SCHED_FIFO if fifo else os.SCHED_OTHER
-    assert all(policies[n] == want for n in ('plant', 'observer', 'controller')), policies
-    assert policies['trajectory'] == os.SCHED_OTHER
-    assert policies['recorder'] == os.SCHED_OTHER
-    line = ('real-time scheduling: SCHED_FIFO priority 20 for the control path' if fifo
-            else 'real-time scheduling off (--no-rt)')
     assert line in out, out
     assert Processes.stop(proc) == 130
+
+
+@pytest.mark.parametrize('value', ['20', '25', '-1', 'x'])
+def test_a_trajectory_priority_not_below_the_control_paths_is_refused_before_anything_starts(
+        procs: Processes, tmp_path: Path, value: str) -> None:
+    bag = tmp_path / 'bag'
+    proc = launch(procs, '--rt-priority', '20', '--trajectory-priority', value,
+                  '--bag', str(bag))
+    assert proc.wait(timeout=30) == 2
+    out = procs.output('launch')
+    assert (f"--trajectory-priority must be an integer 0–19 (below the control path's "
+            f"SCHED_FIFO priority 20; 0: normal scheduling), got '{value}'") in out, out
+    assert not Path(f'{bag}.logs').exists()

@@ -39,8 +39,8 @@ def test_signal_to_launch_script_stops_every_node_and_finalises_the_bag(
     wait_for(running, 90, 'the plant to start the run')
     assert proc.poll() is None, procs.output('launch')
     nodes = processes_mentioning(str(logs))
-    # the five nodes in three processes (by default the observer shares one with the
-    # controller, the trajectory with the recorder), and nothing else mentions this run's logs
+    # the five nodes in four processes (by default the observer shares one with the
+    # controller), and nothing else mentions this run's logs
     assert len(nodes) >= 3
     if to_group:
         os.killpg(proc.pid, sig)

@@ -60,6 +60,9 @@ class ControlOutput:
         saturated: Whether the command was clipped to ±u_max.
         unsaturated: Command before clipping [V].
         integral: The law's error integral after this sample [rad·s].
+        tracking_error: θ − θd, the sample's measured (encoder) angle minus its reference
+            angle [rad], whatever error the law itself works on (the SMC's is ξ̂1 − xd, the
+            PIVF's θd − θ); NaN on a sample no law computed.
     """
 
     u: float
@@ -67,11 +70,12 @@ class ControlOutput:
     saturated: bool
     unsaturated: float
     integral: float
+    tracking_error: float
 
     @classmethod
     def zero(cls, integral: float = 0.0) -> ControlOutput:
         """0 V without control (a gated sample): no sliding variable, ``integral`` kept."""
-        return cls(0.0, math.nan, False, 0.0, integral)
+        return cls(0.0, math.nan, False, 0.0, integral, math.nan)
 
 
 class Controller(Protocol):

@@ -129,8 +129,9 @@ class PivfController:
             u = p.kp * e + p.ki * self._integral + ff
         else:
             self._integral = trial
+        tracking = theta - ref.position
         if u > p.u_max:
-            return ControlOutput(p.u_max, math.nan, True, u, self._integral)
+            return ControlOutput(p.u_max, math.nan, True, u, self._integral, tracking)
         if u < -p.u_max:
-            return ControlOutput(-p.u_max, math.nan, True, u, self._integral)
-        return ControlOutput(u, math.nan, False, u, self._integral)
+            return ControlOutput(-p.u_max, math.nan, True, u, self._integral, tracking)
+        return ControlOutput(u, math.nan, False, u, self._integral, tracking)

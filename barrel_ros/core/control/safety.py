@@ -18,7 +18,9 @@ the stream is *broken* by an invalid sample, by an index that jumps more than
 ``stale_periods`` ahead or goes backwards (a stream break: another writer, a restarted rig), by
 a silence of more than ``stale_periods`` periods, and a stale stream is seen by
 :meth:`StreamGuard.is_stale`. The first valid sample after a break *restarts* the stream: the
-observer re-initialises from it (and never integrates an invalid sample), and the angle-step
+observer never integrates an invalid sample; after invalid samples only (in sequence, at most
+``stale_periods``) it goes on from its state over the skipped periods
+(:attr:`StreamGuard.resume_periods`), else it re-initialises from the sample; the angle-step
 check starts again from it.
 
 :class:`CommandGate` is the controller's side of the same rule, used by the controller node
@@ -187,6 +189,10 @@ class StreamGuard:
         reason: Why the latest sample was invalid, or why the stream restarted ('' if valid).
         invalid_samples: Invalid samples so far.
         breaks: Stream breaks so far.
+        resume_periods: At a restart after invalid samples only, in sequence, within
+            ``stale_periods`` of the latest valid sample: the periods since it (the observer
+            predicts over them and goes on, as over samples the stream lost); else 0 (the
+            stream's continuity is lost: re-initialise).
     """
 
     def __init__(self, stale_periods: int, sample_period: float,
@@ -200,6 +206,8 @@ class StreamGuard:
         self._anchor_index = 0      # latest valid sample (the angle-step check's origin)
         self._anchor_angle = math.nan
         self.broken = True  # nothing received yet
+        self._continuity_lost = True  # a break by silence, an index jump, or the start
+        self.resume_periods = 0
         self.invalid_samples = 0
         self.breaks = 0
         self.reason = ''
@@ -230,6 +238,9 @@ class StreamGuard:
         self.last_arrival = arrival
         if (jump or silence) and not self.broken:
             self._break()
+        if jump or silence:
+            self._continuity_lost = True
+        self.resume_periods = 0
         reason = self._implausible(index, angle, p1, p2, extra)
         if reason:
             self.invalid_samples += 1
@@ -237,8 +248,12 @@ class StreamGuard:
                 self._break()
             self.reason = reason
             return Verdict.INVALID
+        gap = index - self._anchor_index
         self._anchor_index, self._anchor_angle = index, angle
         if self.broken:
+            if not self._continuity_lost and 0 < gap <= self.stale_periods:
+                self.resume_periods = gap
+            self._continuity_lost = False
             self.broken = False
             self.reason = (f'index jumped from {last} to {index}' if jump else
                            'no sample for more than '

@@ -362,6 +362,7 @@ class SlidingModeController:
             SignalError: If an input is NaN or infinite, or the command would not be finite
                 (then nothing is stored).
         """
+        tracking = sample.angle - ref.position
         e = sample.position - ref.position
         ed = sample.velocity - ref.velocity
         edd = sample.acceleration - ref.acceleration
@@ -393,7 +394,7 @@ class SlidingModeController:
             gain = self.sample_time / p.quiet_entry_tau
             self._mean += gain * (max(-umax, min(umax, u)) - self._mean)
         if u > umax:
-            return ControlOutput(umax, s, True, u, self._integral)
+            return ControlOutput(umax, s, True, u, self._integral, tracking)
         if u < -umax:
-            return ControlOutput(-umax, s, True, u, self._integral)
-        return ControlOutput(u, s, False, u, self._integral)
+            return ControlOutput(-umax, s, True, u, self._integral, tracking)
+        return ControlOutput(u, s, False, u, self._integral, tracking)

@@ -70,18 +70,30 @@ class SampleSlots:
         entry[slot] = value
         return entry
 
-    def close(self, k: int) -> None:
+    def close(self, k: int) -> list[tuple[int, list[object]]]:
         """Sample ``k`` is handled: forget it and every older sample.
 
         A sample far ahead of the latest closed one (a stray) is forgotten alone: the live
         stream's entries stay, so it goes on when its next message arrives.
+
+        Returns:
+            The older incomplete samples forgotten with it, (index, slots) in index order
+            (none for a stray), so the node can account for each.
         """
         if k - self.done > self.buffer and self.done >= 0:
             self.pending.pop(k, None)
             self.done = k
-            return
+            return []
         self.done = k
-        for i in [i for i in self.pending if i <= k]:
-            del self.pending[i]
+        older = [i for i in self.pending if i <= k]
+        forgotten = [(i, self.pending.pop(i)) for i in sorted(older) if i != k]
+        self.pending.pop(k, None)
         if self.conflicted:
             self.conflicted = {i for i in self.conflicted if i > k}
+        return forgotten
+
+    def drain(self) -> list[tuple[int, list[object]]]:
+        """Forget every incomplete sample; them, (index, slots) in index order."""
+        forgotten = sorted(self.pending.items())
+        self.pending.clear()
+        return forgotten

@@ -349,6 +349,13 @@ class Common:
     run_id: str = ''
 
 
+def declare_mode(node: Node) -> str:
+    """Declare and read the run's time mode (``realtime`` or ``lockstep``), one key for all."""
+    return declare_string(node, 'mode', 'realtime',
+                          'Time mode: realtime (2 ms wall clock) or lockstep (the plant steps '
+                          'only after each command; sim time on /clock)', choices=MODES)
+
+
 def declare_common(node: Node) -> Common:
     """Declare and read the shared run parameters and load the rig parameters.
 
@@ -360,9 +367,7 @@ def declare_common(node: Node) -> Common:
     from barrel_ros.core.control.trajectory import TRAJECTORY_KINDS  # noqa: PLC0415
     from barrel_ros.core.rig.params import load_rig_parameters  # noqa: PLC0415
 
-    mode = declare_string(node, 'mode', 'realtime',
-                          'Time mode: realtime (2 ms wall clock) or lockstep (the plant steps '
-                          'only after each command; sim time on /clock)', choices=MODES)
+    mode = declare_mode(node)
     seed = declare_number(node, 'seed', 0, '1', (0, 2**31 - 1), 'Sensor noise seed',
                           integer=True)
     path = declare_string(node, 'rig_params', '',

@@ -18,10 +18,12 @@ def contract_qos(topic: contract.Topic) -> Any:
 
 
 #: Publisher history depth of per-sample topics in lockstep. The contract's depth (10) is what
-#: the bag records and what real time uses; in lockstep the writers keep more history, so a
-#: reader that falls behind for a moment (the recorder on a loaded machine) is repaired by the
-#: reliable protocol instead of losing samples — the run must be complete to be repeatable.
+#: the bag records; the writers keep more history, so a reader that falls behind for a moment
+#: (the recorder on a loaded machine) is repaired by the reliable protocol instead of losing
+#: samples: in lockstep the run must be complete to be repeatable, in real time
+#: (:data:`REALTIME_DEPTH`, 1 s) no recorded data may be lost.
 LOCKSTEP_DEPTH = contract.LOCKSTEP_DEPTH
+REALTIME_DEPTH = contract.REALTIME_DEPTH
 
 
 def reader_qos(topic: contract.Topic, lockstep: bool, depth: int | None = None) -> Any:
@@ -37,7 +39,12 @@ def reader_qos(topic: contract.Topic, lockstep: bool, depth: int | None = None) 
 
 
 def publisher_qos(topic: contract.Topic, lockstep: bool) -> Any:
-    """QoS of a per-sample publisher: the contract's, deeper history in lockstep."""
-    return qos_profile(topic.qos, depth=max(topic.qos.depth, LOCKSTEP_DEPTH)
-                       if lockstep and (topic.per_sample or topic is contract.VALVE_COMMAND)
-                       else None)
+    """QoS of a per-sample publisher, and the valve command's: the contract's, deeper.
+
+    The history is :data:`LOCKSTEP_DEPTH` or :data:`REALTIME_DEPTH` deep; every other topic
+    keeps the contract's QoS as it is.
+    """
+    if not (topic.per_sample or topic is contract.VALVE_COMMAND):
+        return qos_profile(topic.qos)
+    return qos_profile(topic.qos, depth=max(topic.qos.depth,
+                                            LOCKSTEP_DEPTH if lockstep else REALTIME_DEPTH))

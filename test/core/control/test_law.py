@@ -75,3 +75,13 @@ def test_a_non_finite_sample_is_refused_and_leaves_the_state_alone(name: str) ->
 def test_an_unknown_controller_is_refused_naming_the_choices() -> None:
     with pytest.raises(ParameterError, match=r"unknown controller 'lqr'.*'smc', 'pivf'"):
         load_preset('tuned').make_controller('lqr')
+
+
+@pytest.mark.parametrize('name', CONTROLLERS)
+def test_the_output_carries_the_measured_tracking_error_whatever_error_the_law_uses(
+        name: str) -> None:
+    # the estimate ξ̂1 (0.49) is not the encoder angle (0.47): the recorded e is θ − θd
+    sample = dataclasses.replace(BELOW, angle=0.47)
+    out = load_preset('tuned').make_controller(name).update(REST, sample)
+    assert out.tracking_error == 0.47 - 0.5
+    assert math.isnan(ControlOutput.zero(1.0).tracking_error)  # a sample no law computed

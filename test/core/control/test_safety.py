@@ -16,7 +16,7 @@ from barrel_ros.core.control.safety import (
     Verdict,
     soft_limit,
 )
-from barrel_ros.core.loop import ClosedLoop
+from barrel_ros.core.loop import ClosedLoop, SampleRecord
 from barrel_ros.core.rig.params import RigParameters
 from barrel_ros.core.rig.plant import Measurement
 from barrel_ros.core.run_config import RunConfig
@@ -178,14 +178,23 @@ class _CorruptRig:
         return dataclasses.replace(m, **self._fields) if m.index == self._at else m
 
 
-@pytest.mark.parametrize('fault', [{'angle': 1e30}, {'pressure_a': 1e12},
-                                   {'pressure_b': -5.1e6}])
+#: One impossible sample of each kind, and where the offline runs below get it.
+FAULTS = [{'angle': 1e30}, {'pressure_a': 1e12}, {'pressure_b': -5.1e6}]
+AT = 600
+
+
+def corrupted_run(fault: dict[str, float]) -> tuple[ClosedLoop, list[SampleRecord]]:
+    """A 3 s offline sine run whose sample :data:`AT` is replaced by ``fault``."""
+    loop = ClosedLoop(RunConfig(trajectory='sine', duration=3.0))
+    loop.rig = _CorruptRig(loop.rig, AT, **fault)  # type: ignore[assignment]
+    return loop, list(loop.records())
+
+
+@pytest.mark.parametrize('fault', FAULTS)
 def test_offline_loop_commands_zero_on_an_impossible_sample_and_recovers(
         fault: dict[str, float]) -> None:
-    loop = ClosedLoop(RunConfig(trajectory='sine', duration=3.0))
-    at = 600
-    loop.rig = _CorruptRig(loop.rig, at, **fault)  # type: ignore[assignment]
-    records = list(loop.records())
+    loop, records = corrupted_run(fault)
+    at = AT
     u = np.array([r.control.u for r in records])
     xi1 = np.array([r.estimate.position for r in records])
     recovery = GuardParams().recovery_samples
@@ -195,3 +204,33 @@ def test_offline_loop_commands_zero_on_an_impossible_sample_and_recovers(
     assert np.all(u[at + recovery:at + recovery + 5] != 0.0), 'control must resume'
     assert np.max(np.abs(u)) < 10.0, 'one impossible sample must not saturate the valve'
     assert loop.gate.faults == 1
+
+
+def test_a_short_run_of_invalid_samples_resumes_the_stream_a_long_one_restarts_it() -> None:
+    g = guard()
+    g.sample(0, 0.0, *GOOD)
+    assert g.sample(1, TS, 0.9, 1e6, 6e6) == Verdict.INVALID
+    assert g.sample(2, 2 * TS, *GOOD) == Verdict.RESTART
+    assert g.resume_periods == 2  # the observer predicts over the skipped sample
+    assert g.sample(3, 3 * TS, *GOOD) == Verdict.VALID
+    assert g.resume_periods == 0
+    for k in range(4, 11):  # invalid for longer than stale_periods (5)
+        assert g.sample(k, k * TS, math.nan, 1e6, 6e6) == Verdict.INVALID
+    assert g.sample(11, 11 * TS, *GOOD) == Verdict.RESTART
+    assert g.resume_periods == 0  # the state is too old: re-initialise
+    assert g.sample(30, 12 * TS, *GOOD) == Verdict.RESTART  # an index jump: never resumed
+    assert g.resume_periods == 0
+
+
+@pytest.mark.parametrize('fault', FAULTS)
+def test_one_impossible_sample_is_skipped_and_the_observer_goes_on_without_a_bump(
+        fault: dict[str, float]) -> None:
+    # re-initialised, the observer would restart at zero velocity while the barrel moves,
+    # and the law would push it on until it had to brake at full scale (seen live, issue 14)
+    _loop, records = corrupted_run(fault)
+    at = AT
+    estimated = np.array([r.estimate.velocity for r in records])
+    assert abs(estimated[at - 1]) > 0.005  # the barrel moves there [rad/s]
+    # the estimate goes on from where it was (re-initialised, it would be 0 exactly)
+    assert estimated[at + 1] == pytest.approx(estimated[at - 1], rel=0.5)
+    assert np.max(np.abs([r.control.u for r in records])) < 10.0
