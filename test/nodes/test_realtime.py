@@ -143,7 +143,7 @@ def test_a_recorder_frozen_mid_run_still_records_every_sample_the_plant_publishe
     samples beside two busy loops), so the bag still holds every sample the plant published."""
     bag = tmp_path / 'bag'
     logs = Path(f'{bag}.logs')
-    run = launch(procs, '--mode', 'realtime', '--duration', '3', '--bag', str(bag),
+    run = launch(procs, '--mode', 'realtime', '--duration', '8', '--bag', str(bag),
                  '--no-summary')
 
     def sampling() -> bool:
@@ -161,7 +161,7 @@ def test_a_recorder_frozen_mid_run_still_records_every_sample_the_plant_publishe
     assert run.wait(timeout=120) == 0, procs.output('launch')
     ros = read_bag(bag)
     plant = [v for name, _, _, v in diagnostics(bag) if name == 'barrel_ros/plant'][-1]
-    published = 1500 - int(plant['dropped_samples'])
+    published = 4000 - int(plant['dropped_samples'])
     encoder = set(ros[contract.ENCODER.name].index.tolist())
     for topic in (contract.ENCODER, contract.PRESSURE_A, contract.PRESSURE_B,
                   contract.GROUND_TRUTH):

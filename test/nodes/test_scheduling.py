@@ -13,7 +13,13 @@ from .conftest import Processes, launch, processes_mentioning, wait_for
 
 
 def _policies(logs: Path) -> dict[str, tuple[int, int]]:
-    """Scheduling policy and real-time priority of the process holding each node of the run."""
+    """Scheduling policy and real-time priority of the process holding each node of the run.
+
+    Every thread of the process is looked at: all but Fast DDS's flow-controller sender
+    (``dds.asyn.*``) must share the process's scheduling, and the sender must run under
+    SCHED_OTHER (at the publisher's SCHED_FIFO priority it can spin forever waiting for it:
+    ``fastdds_suite.xml``); a process where that does not hold gets its threads' set instead.
+    """
     out: dict[str, tuple[int, int]] = {}
     for pid in processes_mentioning(str(logs)):
         cmd = Path(f'/proc/{pid}/cmdline').read_bytes().decode(errors='replace').split('\0')
@@ -23,8 +29,26 @@ def _policies(logs: Path) -> dict[str, tuple[int, int]]:
             continue
         name = head[exe[0]].rsplit('/', 1)[1]
         members = [c for c in head[exe[0] + 1:] if not c.startswith('-')]
+        main = os.sched_getscheduler(pid), os.sched_getparam(pid).sched_priority
+        threads = _threads(pid)
+        senders = {sched for comm, sched in threads if comm.startswith('dds.asyn.')}
+        rest = {sched for comm, sched in threads if not comm.startswith('dds.asyn.')}
+        ok = senders == {(os.SCHED_OTHER, 0)} and rest == {main}
         for node in members if name == 'group' else [name]:
-            out[node] = os.sched_getscheduler(pid), os.sched_getparam(pid).sched_priority
+            out[node] = main if ok else sorted(threads)  # type: ignore[assignment]
+    return out
+
+
+def _threads(pid: int) -> set[tuple[str, tuple[int, int]]]:
+    """``(name, (policy, priority))`` of every thread of process ``pid``."""
+    out = set()
+    for task in Path(f'/proc/{pid}/task').iterdir():
+        try:
+            tid = int(task.name)
+            out.add(((task / 'comm').read_text().strip(),
+                     (os.sched_getscheduler(tid), os.sched_getparam(tid).sched_priority)))
+        except (OSError, ValueError):
+            continue  # a thread that ended meanwhile
     return out
 
 

@@ -13,8 +13,10 @@ from barrel_ros.nodes.runtime.exits import StartupError
 from barrel_ros.nodes.runtime.transport import (
     LOCALHOST_PROFILE,
     PROFILES_ENV,
+    RECEIVE_BUFFER,
     SUITE_PROFILE,
     configure_transport,
+    receive_buffer_note,
 )
 
 from .conftest import PYTHON, Processes
@@ -72,6 +74,31 @@ def test_reliable_writers_heartbeat_often_enough_for_the_suites_acknowledgement_
     assert announce is not None
     assert int(announce.findtext('f:sec', '0', NS)) + int(
         announce.findtext('f:nanosec', '0', NS)) * 1e-9 <= 0.5
+
+
+@pytest.mark.parametrize(('profile', 'path'), [
+    (LOCALHOST_PROFILE, './/f:transport_descriptor/f:receiveBufferSize'),
+    (SUITE_PROFILE, './/f:participant/f:rtps/f:listenSocketBufferSize'),
+], ids=['localhost', 'suite'])
+def test_sockets_queue_the_receive_buffer_and_the_sender_thread_runs_normally(
+        profile: Path, path: str) -> None:
+    # (the buffer: a recorder stopped for 0.85 s lost samples with the system's 208 KiB; the
+    # sender thread under SCHED_OTHER: test_scheduling.py checks it in the running processes)
+    root = ET.parse(profile).getroot()
+    assert int(root.findtext(path, '0', NS)) == RECEIVE_BUFFER
+    assert root.findtext('.//f:participant/f:rtps/f:builtin_controllers_sender_thread/'
+                         'f:scheduling_policy', None, NS) == '0'  # SCHED_OTHER
+
+
+def test_a_kernel_limit_below_the_receive_buffer_is_said_with_the_fix(tmp_path: Path) -> None:
+    limit = tmp_path / 'rmem_max'
+    limit.write_text('212992\n')
+    note = receive_buffer_note(limit)
+    assert 'capped at 208 KiB by net.core.rmem_max' in note
+    assert f'sudo sysctl -w net.core.rmem_max={RECEIVE_BUFFER}' in note
+    limit.write_text(f'{RECEIVE_BUFFER}\n')
+    assert receive_buffer_note(limit) == ''
+    assert receive_buffer_note(tmp_path / 'absent') == ''  # not Linux: nothing to say
 
 
 def test_shm_and_other_middlewares_are_left_as_they_are() -> None:

@@ -11,8 +11,9 @@
   shared-memory port (SIGKILL, a crash) leaves it locked, and every later send to that port
   waits 1 s for it inside the sender's publish: the controller's 0 V reached the rig seconds late.
 
-  It also carries fastdds_suite.xml's two timing settings (the reasons are there): participants
-  announce every 0.5 s, and reliable writers heartbeat every 50 ms.
+  It also carries fastdds_suite.xml's other settings (the reasons are there): participants
+  announce every 0.5 s, reliable writers heartbeat every 50 ms, each socket may queue 4 MiB, and
+  the flow controllers' sender thread runs under SCHED_OTHER.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -21,6 +22,7 @@
         <transport_id>barrel_ros_udpv4</transport_id>
         <type>UDPv4</type>
         <maxInitialPeersRange>32</maxInitialPeersRange>
+        <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
     </transport_descriptors>
     <participant profile_name="barrel_ros_localhost_udpv4" is_default_profile="true">
@@ -29,6 +31,10 @@
           <transport_id>barrel_ros_udpv4</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
+      <!-- the flow controllers' sender thread (dds.asyn.*) at SCHED_OTHER: see fastdds_suite.xml -->
+      <builtin_controllers_sender_thread>
+        <scheduling_policy>0</scheduling_policy>
+      </builtin_controllers_sender_thread>
         <builtin>
           <discovery_config>
             <leaseAnnouncement>

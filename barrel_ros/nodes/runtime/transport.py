@@ -18,10 +18,12 @@ participant, before ``rclpy.init``, from ``BARREL_DDS_TRANSPORT``:
   ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``.
 * ``shm``: the middleware's own default (shared memory and UDP), for comparisons only.
 
-Either way the participant gets the suite's two timing settings (:data:`SUITE_PROFILE`:
-announcements every 0.5 s, reliable writers' heartbeats every 50 ms; the LOCALHOST profile
-carries them too), unless a profile file is chosen already (outside LOCALHOST: e.g. for a real
-rig's network; it should then carry them).
+Either way the participant gets the suite's two timing settings and its receive buffer
+(:data:`SUITE_PROFILE`: announcements every 0.5 s, reliable writers' heartbeats every 50 ms,
+:data:`RECEIVE_BUFFER` per listening socket; the LOCALHOST profile carries them too), unless a
+profile file is chosen already (outside LOCALHOST: e.g. for a real rig's network; it should
+then carry them). Linux grants a socket at most ``net.core.rmem_max``; where that is lower, the
+transport's log line says so and how to raise it.
 
 Another RMW implementation is left alone. The rig's driver and other ROS programs may use
 shared memory among themselves; with the suite's processes they talk UDP.
@@ -45,6 +47,10 @@ LOCALHOST_PROFILE = Path(__file__).with_name('fastdds_localhost_udp.xml')
 SUITE_PROFILE = Path(__file__).with_name('fastdds_suite.xml')
 #: The variable Fast DDS 2.x reads its XML profiles from.
 PROFILES_ENV = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+#: What each listening socket of a suite participant may queue [bytes] (both profiles say it).
+RECEIVE_BUFFER = 4 * 1024 * 1024
+#: Where Linux keeps the largest receive buffer a process may ask for.
+RMEM_MAX = Path('/proc/sys/net/core/rmem_max')
 #: FASTDDS_BUILTIN_TRANSPORTS values without shared memory.
 _UDP_ONLY = ('UDPv4', 'UDPv6')
 
@@ -64,6 +70,32 @@ def configure_transport(environ: MutableMapping[str, str] | None = None) -> str:
             memory in a way this cannot override silently.
     """
     env = os.environ if environ is None else environ
+    note = _configure(env)
+    if env.get(PROFILES_ENV) in (str(LOCALHOST_PROFILE), str(SUITE_PROFILE)):
+        note += receive_buffer_note()
+    return note
+
+
+def receive_buffer_note(rmem_max: Path = RMEM_MAX) -> str:
+    """'' when sockets get :data:`RECEIVE_BUFFER`, else a clause saying what caps them.
+
+    Args:
+        rmem_max: The kernel's limit file (``net.core.rmem_max``, bytes); absent off Linux.
+    """
+    try:
+        limit = int(rmem_max.read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return ''
+    if limit >= RECEIVE_BUFFER:
+        return ''
+    return (f'; receive buffers capped at {limit // 1024} KiB by net.core.rmem_max, not '
+            f'{RECEIVE_BUFFER // 1024} KiB: a recorder that stalls may lose samples '
+            f'(raise it: sudo sysctl -w net.core.rmem_max={RECEIVE_BUFFER}; README, DDS '
+            'transport)')
+
+
+def _configure(env: MutableMapping[str, str]) -> str:
+    """:func:`configure_transport` without the receive-buffer clause."""
     kind = env.get(TRANSPORT_ENV, 'udp') or 'udp'
     if kind not in TRANSPORTS:
         raise StartupError(f'{TRANSPORT_ENV}={kind!r} names no transport: use udp (the '
