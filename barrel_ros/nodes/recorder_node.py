@@ -21,6 +21,13 @@ break the bag: a header stamp outside what a bag can hold (negative, or beyond 2
 recorded at its receive time instead (counted in ``restamped``), a message the bag writer
 refuses is dropped (counted in ``dropped``).
 
+**Lost messages.** A recorder that falls behind (stopped, or starved on a loaded machine) is
+repaired by DDS from each writer's history (real time: 1 s of samples; lockstep: 10 s) and its
+socket's receive buffer (4 MiB, about 2 s of the run's traffic). Stalled for longer, it misses
+what the writers no longer hold: DDS reports those (the subscription's *message lost* event),
+and the recorder says so at once, a WARN on ``/diagnostics`` (``lost``: the total, and per
+topic) and one log line per topic, and again in its final line. The bag lacks exactly those.
+
 The pending MCAP chunk is flushed every ``flush_period`` seconds (wall clock), so a hard kill
 loses at most about that much; SIGINT/SIGTERM drain what DDS still holds (until nothing the run's
 own nodes write arrived for ``drain_quiet``: in HIL the rig's sensor stream goes on and does not
@@ -32,6 +39,7 @@ exception anywhere still leaves a finalised bag.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import sys
 import time
@@ -40,6 +48,7 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
+from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64, String
@@ -125,6 +134,8 @@ class RecorderNode(SuiteNode):
         self.bag = bag
         self.received = 0
         self.dropped = 0
+        #: Messages DDS reported lost (no longer held by their writer when asked), per topic.
+        self.lost: dict[str, int] = {}
         self.lockstep = declare_mode(self) == 'lockstep'
         self.log_times = LogTimes(self, self.lockstep)
         self.run_id = declare_run_id(self)
@@ -135,7 +146,10 @@ class RecorderNode(SuiteNode):
             qos = conversions.qos_profile(topic.qos, depth=max(topic.qos.depth, DEPTH)
                                  if topic.per_sample or topic is contract.VALVE_COMMAND
                                  or topic is contract.DIAGNOSTICS else topic.qos.depth)
-            sub = self.create_polled_subscription(MSG_TYPES[topic.msgtype], topic.name, qos)
+            lost = SubscriptionEventCallbacks(
+                message_lost=functools.partial(self._on_lost, topic.name))
+            sub = self.create_polled_subscription(MSG_TYPES[topic.msgtype], topic.name, qos,
+                                                  event_callbacks=lost)
             self._inputs.append((order, topic, topic.msgtype in STAMPED, sub))
             if topic is not contract.DIAGNOSTICS:
                 subs.append((topic, sub))
@@ -214,11 +228,35 @@ class RecorderNode(SuiteNode):
             self.diag.set(ERROR, reason)
             self.finish(EXIT_FAILURE, reason)
 
+    def _on_lost(self, topic: str, info: QoSMessageLostInfo) -> None:
+        """DDS reports messages of ``topic`` that will never arrive: say so.
+
+        One line at the first loss; the WARN on /diagnostics follows the count.
+        """
+        change = int(info.total_count_change)
+        if change <= 0:
+            return
+        first = not self.lost
+        self.lost[topic] = self.lost.get(topic, 0) + change
+        reason = (f'lost {sum(self.lost.values())} messages ({self._lost_text()}): the '
+                  'recorder fell behind by more than its writers and its receive buffer hold; '
+                  'the bag lacks them')
+        before = self.diag.level
+        if before <= WARN:  # (an ERROR standing keeps its message: the count is in values)
+            self.diag.set(WARN, reason, publish_now=first)
+        if first and before >= WARN:  # (set logs a line only when the level changes)
+            self.get_logger().warning(f'WARN: {reason}')
+
+    def _lost_text(self) -> str:
+        return ', '.join(f'{t} {n}' for t, n in self.lost.items())
+
     def _refresh(self) -> None:
         self.diag.values = {'bag': self.bag, 'messages': str(self.received),
                             'restamped': str(self.log_times.restamped),
                             'dropped': str(self.dropped),
-                            **{t: str(n) for t, n in self.writer.counts.items()}}
+                            'lost': str(sum(self.lost.values())),
+                            **{t: str(n) for t, n in self.writer.counts.items()},
+                            **{f'lost {t}': str(n) for t, n in self.lost.items()}}
 
     def _flush(self) -> None:
         try:
@@ -241,6 +279,9 @@ class RecorderNode(SuiteNode):
         self.writer.close()
         counts = ', '.join(f'{t} {n}' for t, n in self.writer.counts.items())
         self.get_logger().info(f'bag finalised: {self.bag} ({counts})')
+        if self.lost:
+            self.get_logger().warning(f'the bag lacks {sum(self.lost.values())} messages DDS '
+                                      f'reported lost: {self._lost_text()}')
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -304,7 +304,7 @@ class ReplayNode(SuiteNode):
 
     def on_shutdown(self) -> None:
         """Publish the final status and let the last messages be delivered."""
-        self.diag.publish()
+        self.diag.publish_final()
         for pub in self.publishers_.values():
             pub.wait_for_all_acked(Duration(seconds=2.0))
 

@@ -361,7 +361,7 @@ class TrajectoryNode(SuiteNode):
 
     def on_shutdown(self) -> None:
         """Publish the final status; make sure the last reference was delivered."""
-        self.diag.publish()
+        self.diag.publish_final()
         self.pub_ref.wait_for_all_acked(Duration(seconds=2.0))
 
 

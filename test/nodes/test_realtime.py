@@ -15,9 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from barrel_ros.bag.reader import read_bag
+from barrel_ros.bag.reader import read_bag, read_statuses
 from barrel_ros.core import contract
 from barrel_ros.core.rig.params import RigParameters
+from barrel_ros.nodes.runtime.diagnostics import WARN
 
 from .conftest import Processes, launch, run_launch, wait_for
 from .test_fail_safe import node_pid
@@ -130,42 +131,73 @@ def test_realtime_run_closes_the_loop_and_records_every_topic(
     assert 'not every subscriber acknowledged' not in logs
 
 
-#: How long the recorder is frozen [s]: 250 samples, half of what the real-time writers hold
-#: (``runtime/qos.py``, 500) and 25 times the contract's 10.
+#: How long the recorder is frozen first [s]: 250 samples, half of what the real-time writers
+#: hold (``runtime/qos.py``, 500) and 25 times the contract's 10.
 RECORDER_FREEZE = 0.5
+#: How long it is frozen the second time [s]: more than the writers' 1 s and its socket's
+#: 4 MiB (about 2 s of the run's traffic) hold together.
+RECORDER_STALL = 3.5
 
 
-def test_a_recorder_frozen_mid_run_still_records_every_sample_the_plant_published(
+def test_a_recorder_frozen_mid_run_records_every_sample_or_reports_exactly_what_it_lost(
         procs: Processes, tmp_path: Path) -> None:
-    """The recorder's process stopped (SIGSTOP) for 0.5 s mid-run, then continued: what a
-    recorder starved on a loaded machine is. Its reliable readers are repaired from the
-    writers' history (with the contract's 10 samples it lost up to 319 of 10 000 encoder
-    samples beside two busy loops), so the bag still holds every sample the plant published."""
+    """The recorder's process stopped (SIGSTOP) mid-run, then continued: what a recorder
+    starved on a loaded machine is. Stopped for 0.5 s it is repaired from the writers' history
+    and its receive buffer, and loses nothing (with the contract's 10 samples of history it
+    lost up to 319 of 10 000 encoder samples beside two busy loops; with the system's 208 KiB
+    receive buffer, 3 to 142 when stopped for 0.85 s). Stopped for 3.5 s it loses what neither
+    holds any longer, and says so: a WARN on /diagnostics with the count per topic, equal to
+    what the bag lacks, and lines in its log (the first loss, and the count at the end)."""
     bag = tmp_path / 'bag'
     logs = Path(f'{bag}.logs')
-    run = launch(procs, '--mode', 'realtime', '--duration', '8', '--bag', str(bag),
-                 '--no-summary')
+    samples = 3000
+    run = launch(procs, '--mode', 'realtime', '--duration', str(samples // 500), '--bag',
+                 str(bag), '--no-summary')
 
     def sampling() -> bool:
         plant = logs / 'plant.log'
         return run.poll() is not None or (plant.is_file() and 'sample 0' in plant.read_text())
 
     wait_for(sampling, 90, 'the plant to start the run')
-    time.sleep(0.8)
+    start = time.monotonic()  # (the plant's sample 0 is at most a poll earlier)
     recorder = node_pid(logs, 'recorder')
-    os.kill(recorder, signal.SIGSTOP)
-    try:
-        time.sleep(RECORDER_FREEZE)
-    finally:
-        os.kill(recorder, signal.SIGCONT)
+    for delay, freeze in ((0.8, RECORDER_FREEZE), (0.3, RECORDER_STALL)):
+        time.sleep(delay)
+        stalled = time.monotonic()
+        os.kill(recorder, signal.SIGSTOP)
+        try:
+            time.sleep(freeze)
+        finally:
+            os.kill(recorder, signal.SIGCONT)
     assert run.wait(timeout=120) == 0, procs.output('launch')
     ros = read_bag(bag)
-    plant = [v for name, _, _, v in diagnostics(bag) if name == 'barrel_ros/plant'][-1]
-    published = 4000 - int(plant['dropped_samples'])
-    encoder = set(ros[contract.ENCODER.name].index.tolist())
+    statuses = read_statuses(bag)
+    # the plant's final status reached the bag, though the recorder was still catching up
+    # when the plant went away (it waits for its acknowledgement)
+    final_plant = [s for s in statuses if s.name == 'barrel_ros/plant'][-1]
+    assert final_plant.message.startswith('run complete'), final_plant
+    dropped = int(final_plant.values['dropped_samples'])  # (late ticks: never published)
+    # every sample before the second stop was recorded: the first stop lost nothing
+    before = int((stalled - start) * 500)
+    lost = [s for s in statuses if s.name == 'barrel_ros/recorder' and 'lost' in s.values]
+    assert lost, 'the recorder never reported its losses on /diagnostics'
+    last = lost[-1]
     for topic in (contract.ENCODER, contract.PRESSURE_A, contract.PRESSURE_B,
                   contract.GROUND_TRUTH):
-        missing = sorted(encoder - set(ros[topic.name].index.tolist()))
-        assert len(ros[topic.name]) == published, (
-            f'{topic.name}: {len(ros[topic.name])} of {published} samples recorded; '
-            f'missing beside the encoder: {missing[:5]}..{missing[-5:]} ({len(missing)})')
+        got = set(ros[topic.name].index.tolist())
+        early = [k for k in range(before) if k not in got]
+        assert len(early) <= dropped, (topic.name, early[:10], dropped)
+        lacks = samples - dropped - len(got)
+        assert lacks > 0, f'{topic.name}: nothing lost in a {RECORDER_STALL} s stall'
+        # what the bag lacks is exactly what DDS reported lost (the last report recorded may
+        # come before the last losses: never more than it)
+        assert int(last.values.get(f'lost {topic.name}', '0')) <= lacks, (topic.name, last)
+    assert last.level == WARN, last
+    assert last.message.startswith('lost '), last
+    log = (logs / 'recorder.log').read_text()
+    final = [line for line in log.splitlines() if 'messages DDS reported lost' in line]
+    assert len(final) == 1, log
+    for topic in (contract.ENCODER, contract.PRESSURE_A, contract.PRESSURE_B,
+                  contract.GROUND_TRUTH):
+        lacks = samples - dropped - len(ros[topic.name])
+        assert f'{topic.name} {lacks}' in final[0], (topic.name, lacks, final[0])

@@ -7,6 +7,7 @@ import time
 from collections.abc import Callable
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.duration import Duration
 from rclpy.node import Node
 
 from barrel_ros.core import contract
@@ -23,6 +24,8 @@ LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR', STALE: 'STALE'}
 HARDWARE_ID = 'barrel_ros'
 #: Shortest interval between two fault reports published at the same ERROR level [s].
 FAULT_REPORT_PERIOD = 0.05
+#: Longest wait at shutdown for the reliable readers to acknowledge the final status [s].
+FINAL_STATUS_ACK = 2.0
 
 
 class Diagnostics:
@@ -96,3 +99,17 @@ class Diagnostics:
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self._node.get_clock().now().to_msg()
         self._pub.publish(msg)
+
+    def publish_final(self, timeout: float = FINAL_STATUS_ACK) -> None:
+        """Publish the final status and wait (up to ``timeout`` [s]) for its acknowledgement.
+
+        A node goes away right after, and what its writer still held for a reader then is
+        lost: a recorder catching up at the run's end (stalled on a loaded machine) missed the
+        plant's final status, its counts of the run, though every sample before it was in the
+        bag.
+        """
+        self.publish()
+        if not self._pub.wait_for_all_acked(Duration(seconds=timeout)):
+            self._node.get_logger().warning(
+                f'{contract.DIAGNOSTICS.name}: the final status was not acknowledged within '
+                f'{timeout:g} s by every subscriber')

@@ -90,15 +90,17 @@ class SuiteNode(Node):
             if not any(sub is p for p in polled):
                 yield sub
 
-    def create_polled_subscription(self, msg_type: type, topic: str,
-                                   qos: Any) -> Subscription:
+    def create_polled_subscription(self, msg_type: type, topic: str, qos: Any,
+                                   event_callbacks: Any = None) -> Subscription:
         """A raw subscription that no executor dispatches: read it with ``polled.take_all``.
 
         DDS still receives and queues its messages (up to the QoS depth), but no message wakes
         the node: a node that samples a stream at its own pace (the plant's tick, the recorder's
-        batches) saves a thread wake-up per message.
+        batches) saves a thread wake-up per message. Its ``event_callbacks``
+        (``rclpy.event_handler.SubscriptionEventCallbacks``) are dispatched as usual.
         """
-        sub = self.create_subscription(msg_type, topic, no_callback, qos, raw=True)
+        sub = self.create_subscription(msg_type, topic, no_callback, qos, raw=True,
+                                       event_callbacks=event_callbacks)
         self._polled = (*self._polled, sub)
         return sub
 
