@@ -145,7 +145,7 @@ def test_a_recorder_frozen_mid_run_records_every_sample_or_reports_exactly_what_
     starved on a loaded machine is. Stopped for 0.5 s it is repaired from the writers' history
     and its receive buffer, and loses nothing (with the contract's 10 samples of history it
     lost up to 319 of 10 000 encoder samples beside two busy loops; with the system's 208 KiB
-    receive buffer, 3 to 142 when stopped for 0.85 s). Stopped for 3.5 s it loses what neither
+    receive buffer, 3 to 140 when stopped for 0.85 s). Stopped for 3.5 s it loses what neither
     holds any longer, and says so: a WARN on /diagnostics with the count per topic, equal to
     what the bag lacks, and lines in its log (the first loss, and the count at the end)."""
     bag = tmp_path / 'bag'

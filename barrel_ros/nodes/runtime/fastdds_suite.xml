@@ -15,7 +15,7 @@
   messages a second on one socket; stopped for a moment (a loaded machine, nice 10), it overran
   208 KiB in about 50 ms, and the kernel dropped what came after. Reliable readers are repaired
   from the writers' history (1 s in real time), but the repairs came in bursts that overran
-  the buffer again: beside two busy loops a recorder stopped for 0.85 s lost 3 to 142 encoder
+  the buffer again: beside two busy loops a recorder stopped for 0.85 s lost 3 to 140 encoder
   samples in each of 4 runs, and with 4 MiB none in 4 (test_realtime.py's frozen recorder).
 
   The flow controllers' sender thread (dds.asyn.*: it sends a reliable writer's repairs) runs
