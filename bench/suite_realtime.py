@@ -22,8 +22,11 @@ and the scheduling): every configuration runs in the same invocation, interleave
 latency of each real-time run comes from its bag (:mod:`latency_hops`).
 
 Usage: ``python bench/suite_realtime.py [--duration 60] [--lockstep-duration 20]
-[--configs separate grouped ...] [--repeats 1] [--load N] [--out F]`` (``--load N``: N busy
-loops beside every real-time run)
+[--configs separate grouped ...] [--repeats 1] [--load N] [--recorder-stall S] [--out F]``
+(``--load N``: N busy loops beside every real-time run; ``--recorder-stall S``: the recorder's
+process stopped with SIGSTOP for S seconds, 1 s after the run's start, as a recorder starved on
+a loaded machine is: the fields ``recorder_lost_encoder`` and ``recorder_lost_reported`` say
+what the bag lacks and what the recorder reported lost)
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -93,6 +97,10 @@ CONFIGS: dict[str, list[str]] = {
 LOCKSTEP_ONLY = frozenset({'all-fifo', 'all'})
 #: The domain of every real-time run (``--domain``; None: a free one in 150–230 each).
 DOMAIN: int | None = None
+#: The recorder is stopped for this long in every real-time run [s] (0: never; --recorder-stall).
+RECORDER_STALL = 0.0
+#: ... this long after the run's start [s].
+RECORDER_STALL_AT = 1.0
 _STAMP = re.compile(r'\[(\d+\.\d+)\] \[plant\]: (.*)')
 
 
@@ -129,6 +137,23 @@ def recorded(bag: Path, topic: str) -> int:
         return 0
 
 
+def _stall(pid: int) -> None:
+    """Stop the recorder's process for :data:`RECORDER_STALL` s, :data:`RECORDER_STALL_AT` s in."""
+    time.sleep(RECORDER_STALL_AT)
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        time.sleep(RECORDER_STALL)
+    finally:
+        os.kill(pid, signal.SIGCONT)
+
+
+def _reported_lost(log: Path) -> int:
+    """Messages the recorder's final line says the bag lacks (0: no such line)."""
+    found = re.search(r'the bag lacks (\d+) messages its writers published',
+                      log.read_text(errors='replace') if log.is_file() else '')
+    return int(found.group(1)) if found else 0
+
+
 def realtime(duration: float, work: Path, launch_args: list[str]) -> dict[str, Any]:
     """Run the suite in real time and measure it (the hop listener on its domain)."""
     work.mkdir(parents=True, exist_ok=True)
@@ -152,8 +177,11 @@ def realtime(duration: float, work: Path, launch_args: list[str]) -> dict[str, A
          str(hops_file), '--duration', str(duration + 5.0)], env=listener_env,
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     wait_start(proc, logs / 'plant.log', 120)
-    time.sleep(min(1.0, duration / 10))
     pids = node_pids(logs)
+    stall = threading.Thread(target=_stall, args=(pids['recorder'],), daemon=True)
+    if RECORDER_STALL > 0.0:
+        stall.start()
+    time.sleep(min(1.0, duration / 10))
     t0 = time.monotonic()
     c0 = {n: cpu_ticks(p) for n, p in pids.items()}
     time.sleep(max(0.5, duration - min(1.0, duration / 10) - 1.0))
@@ -161,6 +189,8 @@ def realtime(duration: float, work: Path, launch_args: list[str]) -> dict[str, A
     elapsed = time.monotonic() - t0
     rc = proc.wait(timeout=duration + 120)
     exited = time.time()
+    if stall.ident is not None:  # (started)
+        stall.join()
     events = _plant_events(logs / 'plant.log')
     end = events.get('end', float('nan'))
     try:
@@ -199,6 +229,9 @@ def realtime(duration: float, work: Path, launch_args: list[str]) -> dict[str, A
         # samples the plant published that the bag lacks (the recorder fell behind beyond
         # what the writers' history could repair)
         'recorder_lost_encoder': samples - recorded(bag, '/barrel/encoder'),
+        # what the recorder reported lost (gaps in its writers' sequence numbers), all topics
+        'recorder_lost_reported': _reported_lost(logs / 'recorder.log'),
+        'recorder_stall_s': RECORDER_STALL,
         # the plant's last sample to the launch's exit (bag finalised, every node stopped)
         'end_to_exit_s': round(exited - end, 2),
         # the launch started (domain given) to the plant's sample 0 (every node ready)
@@ -252,11 +285,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--load', type=int, default=0,
                         help='busy-loop processes beside every real-time run (a loaded '
                         'machine: a CI worker running other tests); default 0')
+    parser.add_argument('--recorder-stall', type=float, default=0.0,
+                        help='stop the recorder for this long (SIGSTOP) 1 s into every '
+                        'real-time run [s]; default 0 (never)')
     parser.add_argument('--domain', type=int, default=None,
                         help='ROS_DOMAIN_ID of every real-time run (default: a free one)')
     args = parser.parse_args(argv)
-    global DOMAIN  # noqa: PLW0603 (one setting for every run of this invocation)
+    global DOMAIN, RECORDER_STALL  # noqa: PLW0603 (one setting for every run of this invocation)
     DOMAIN = args.domain
+    if not 0.0 <= args.recorder_stall < args.duration - RECORDER_STALL_AT:
+        parser.error(f'--recorder-stall {args.recorder_stall:g}: from 0 to the run\'s duration '
+                     f'less {RECORDER_STALL_AT:g} s')
+    RECORDER_STALL = args.recorder_stall
     results: dict[str, dict[str, Any]] = {c: {'launch_args': CONFIGS[c], 'realtime': [],
                                               'lockstep': None} for c in args.configs}
     with tempfile.TemporaryDirectory(prefix='barrel_bench_') as tmp:
@@ -279,7 +319,7 @@ def main(argv: list[str] | None = None) -> int:
         res['meets'] = _meets(runs[-1] if runs else None, res['lockstep'])
     report = {
         'machine': {'cpus': os.cpu_count(), 'load_avg_1m_at_end': os.getloadavg()[0],
-                    'busy_loops': args.load},
+                    'busy_loops': args.load, 'recorder_stall_s': args.recorder_stall},
         'targets': TARGETS, 'configs': results,
     }
     text = json.dumps(report, indent=2)

@@ -539,7 +539,7 @@ class ControllerNode(SuiteNode):
 
     def on_shutdown(self) -> None:
         """Publish the final status (the 0 V went out in :meth:`fail_safe`, first)."""
-        self.diag.publish_final()
+        self.diag.publish_final(self.flush_time_left())
 
 
 def main(argv: list[str] | None = None) -> int:

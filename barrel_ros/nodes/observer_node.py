@@ -285,7 +285,7 @@ class ObserverNode(SuiteNode):
 
     def on_shutdown(self) -> None:
         """Publish the final status (its counters), so the bag has them."""
-        self.diag.publish_final()
+        self.diag.publish_final(self.flush_time_left())
 
 
 def main(argv: list[str] | None = None) -> int:

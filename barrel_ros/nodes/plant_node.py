@@ -541,7 +541,7 @@ class PlantNode(SuiteNode):
 
     def on_shutdown(self) -> None:
         """Publish the final status and, when benchmarking, the latency log."""
-        self.diag.publish_final()
+        self.diag.publish_final(self.flush_time_left())
         if self.latency_log:
             data = {'latencies': self._latencies, 'tick_ns': self._tick_ns,
                     'ticks': self.ticks, 'missed_ticks': self.missed_ticks,

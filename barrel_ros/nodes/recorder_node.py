@@ -24,9 +24,15 @@ refuses is dropped (counted in ``dropped``).
 **Lost messages.** A recorder that falls behind (stopped, or starved on a loaded machine) is
 repaired by DDS from each writer's history (real time: 1 s of samples; lockstep: 10 s) and its
 socket's receive buffer (4 MiB, about 2 s of the run's traffic). Stalled for longer, it misses
-what the writers no longer hold: DDS reports those (the subscription's *message lost* event),
-and the recorder says so at once, a WARN on ``/diagnostics`` (``lost``: the total, and per
-topic) and one log line per topic, and again in its final line. The bag lacks exactly those.
+what the writers no longer hold. It counts those from each message's publication sequence
+number (the writer's own count of what it published: a sample the plant never published, a
+late tick, is no gap) on the topics one writer publishes, the per-sample streams and the valve
+command, and says so at once: a WARN on ``/diagnostics`` (``lost``: the total, and per topic),
+one log line at the first loss, and the count per topic in its final line. The bag lacks
+exactly those. A gap seen while a second writer is on the topic (the sequences of two writers
+interleave) is not counted. (DDS's own *message lost* event is not used: rmw_fastrtps 8.4.3
+can deadlock taking it while a receive thread reports a loss, ros2/rmw_fastrtps#890; a
+recorder stuck that way was killed and its bag never finalised.)
 
 The pending MCAP chunk is flushed every ``flush_period`` seconds (wall clock), so a hard kill
 loses at most about that much; SIGINT/SIGTERM drain what DDS still holds (until nothing the run's
@@ -39,7 +45,6 @@ exception anywhere still leaves a finalised bag.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import json
 import sys
 import time
@@ -48,7 +53,6 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
-from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64, String
@@ -134,8 +138,12 @@ class RecorderNode(SuiteNode):
         self.bag = bag
         self.received = 0
         self.dropped = 0
-        #: Messages DDS reported lost (no longer held by their writer when asked), per topic.
+        #: Messages lost (published, and no longer held by their writer when asked), per topic.
         self.lost: dict[str, int] = {}
+        #: The last publication sequence number taken on each single-writer topic.
+        self._sequence: dict[str, int] = {}
+        self._sequenced = frozenset(t.name for t in contract.RECORDED
+                                    if t.per_sample or t is contract.VALVE_COMMAND)
         self.lockstep = declare_mode(self) == 'lockstep'
         self.log_times = LogTimes(self, self.lockstep)
         self.run_id = declare_run_id(self)
@@ -146,10 +154,7 @@ class RecorderNode(SuiteNode):
             qos = conversions.qos_profile(topic.qos, depth=max(topic.qos.depth, DEPTH)
                                  if topic.per_sample or topic is contract.VALVE_COMMAND
                                  or topic is contract.DIAGNOSTICS else topic.qos.depth)
-            lost = SubscriptionEventCallbacks(
-                message_lost=functools.partial(self._on_lost, topic.name))
-            sub = self.create_polled_subscription(MSG_TYPES[topic.msgtype], topic.name, qos,
-                                                  event_callbacks=lost)
+            sub = self.create_polled_subscription(MSG_TYPES[topic.msgtype], topic.name, qos)
             self._inputs.append((order, topic, topic.msgtype in STAMPED, sub))
             if topic is not contract.DIAGNOSTICS:
                 subs.append((topic, sub))
@@ -200,7 +205,10 @@ class RecorderNode(SuiteNode):
         log_time = self.log_times.of
         self.log_times.new_batch()
         for order, topic, stamped, sub in self._inputs:
+            sequenced = topic.name in self._sequenced
             for data, info in take_all(sub):
+                if sequenced:
+                    self._follow_sequence(topic.name, info.get('publication_sequence_number'))
                 stamp = log_time(topic, data, info)
                 if topic is contract.RUN_CONFIG:
                     self._check_run_config(data)
@@ -228,14 +236,21 @@ class RecorderNode(SuiteNode):
             self.diag.set(ERROR, reason)
             self.finish(EXIT_FAILURE, reason)
 
-    def _on_lost(self, topic: str, info: QoSMessageLostInfo) -> None:
-        """DDS reports messages of ``topic`` that will never arrive: say so.
+    def _follow_sequence(self, topic: str, number: object) -> None:
+        """Count the messages of ``topic`` skipped before publication sequence ``number``."""
+        if not isinstance(number, int):
+            return  # (an RMW that gives none)
+        last = self._sequence.get(topic)
+        self._sequence[topic] = number
+        # (a first message, a writer that started afresh or another writer's: no gap to count)
+        if last is not None and number > last + 1 and self.count_publishers(topic) <= 1:
+            self._on_lost(topic, number - last - 1)
+
+    def _on_lost(self, topic: str, change: int) -> None:
+        """``change`` messages of ``topic`` will never arrive: say so.
 
         One line at the first loss; the WARN on /diagnostics follows the count.
         """
-        change = int(info.total_count_change)
-        if change <= 0:
-            return
         first = not self.lost
         self.lost[topic] = self.lost.get(topic, 0) + change
         reason = (f'lost {sum(self.lost.values())} messages ({self._lost_text()}): the '
@@ -280,8 +295,8 @@ class RecorderNode(SuiteNode):
         counts = ', '.join(f'{t} {n}' for t, n in self.writer.counts.items())
         self.get_logger().info(f'bag finalised: {self.bag} ({counts})')
         if self.lost:
-            self.get_logger().warning(f'the bag lacks {sum(self.lost.values())} messages DDS '
-                                      f'reported lost: {self._lost_text()}')
+            self.get_logger().warning(f'the bag lacks {sum(self.lost.values())} messages its '
+                                      f'writers published: {self._lost_text()}')
 
 
 def main(argv: list[str] | None = None) -> int:

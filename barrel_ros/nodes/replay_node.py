@@ -304,9 +304,9 @@ class ReplayNode(SuiteNode):
 
     def on_shutdown(self) -> None:
         """Publish the final status and let the last messages be delivered."""
-        self.diag.publish_final()
+        self.diag.publish_final(self.flush_time_left())
         for pub in self.publishers_.values():
-            pub.wait_for_all_acked(Duration(seconds=2.0))
+            pub.wait_for_all_acked(Duration(seconds=self.flush_time_left()))
 
 
 def main(argv: list[str] | None = None) -> int:

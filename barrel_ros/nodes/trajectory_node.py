@@ -361,8 +361,8 @@ class TrajectoryNode(SuiteNode):
 
     def on_shutdown(self) -> None:
         """Publish the final status; make sure the last reference was delivered."""
-        self.diag.publish_final()
-        self.pub_ref.wait_for_all_acked(Duration(seconds=2.0))
+        self.diag.publish_final(self.flush_time_left())
+        self.pub_ref.wait_for_all_acked(Duration(seconds=self.flush_time_left()))
 
 
 

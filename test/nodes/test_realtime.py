@@ -189,15 +189,39 @@ def test_a_recorder_frozen_mid_run_records_every_sample_or_reports_exactly_what_
         assert len(early) <= dropped, (topic.name, early[:10], dropped)
         lacks = samples - dropped - len(got)
         assert lacks > 0, f'{topic.name}: nothing lost in a {RECORDER_STALL} s stall'
-        # what the bag lacks is exactly what DDS reported lost (the last report recorded may
-        # come before the last losses: never more than it)
+        # what the bag lacks is exactly what the recorder reported lost (the last report
+        # recorded may come before the last losses: never more than it)
         assert int(last.values.get(f'lost {topic.name}', '0')) <= lacks, (topic.name, last)
     assert last.level == WARN, last
     assert last.message.startswith('lost '), last
     log = (logs / 'recorder.log').read_text()
-    final = [line for line in log.splitlines() if 'messages DDS reported lost' in line]
+    final = [line for line in log.splitlines() if 'messages its writers published' in line]
     assert len(final) == 1, log
     for topic in (contract.ENCODER, contract.PRESSURE_A, contract.PRESSURE_B,
                   contract.GROUND_TRUTH):
         lacks = samples - dropped - len(ros[topic.name])
         assert f'{topic.name} {lacks}' in final[0], (topic.name, lacks, final[0])
+
+
+def test_a_recorder_hung_at_the_end_fails_the_run_and_says_its_bag_is_not_finalised(
+        procs: Processes, tmp_path: Path) -> None:
+    """A recorder that never stops (stopped with SIGSTOP and left so: what a deadlocked one
+    is) is ended after ``--stop-timeout`` and the launch exits 1 naming it and the unfinalised
+    bag; before, it exited 0 and printed the bag as if it were one."""
+    bag = tmp_path / 'bag'
+    logs = Path(f'{bag}.logs')
+    run = launch(procs, '--mode', 'realtime', '--duration', '2', '--bag', str(bag),
+                 '--stop-timeout', '1')
+
+    def sampling() -> bool:
+        plant = logs / 'plant.log'
+        return run.poll() is not None or (plant.is_file() and 'sample 0' in plant.read_text())
+
+    wait_for(sampling, 90, 'the plant to start the run')
+    time.sleep(0.5)
+    os.kill(node_pid(logs, 'recorder'), signal.SIGSTOP)  # (the launch ends it: SIGKILL)
+    assert run.wait(timeout=120) == 1, procs.output('launch')
+    out = procs.output('launch')
+    assert 'recorder did not stop on SIGINT and had to be ended' in out, out
+    assert f'the bag {bag} was not finalised' in out, out
+    assert not Path(f'{bag}.analysis').exists()  # no summary of a bag that is not one

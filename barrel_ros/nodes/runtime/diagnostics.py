@@ -24,8 +24,6 @@ LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR', STALE: 'STALE'}
 HARDWARE_ID = 'barrel_ros'
 #: Shortest interval between two fault reports published at the same ERROR level [s].
 FAULT_REPORT_PERIOD = 0.05
-#: Longest wait at shutdown for the reliable readers to acknowledge the final status [s].
-FINAL_STATUS_ACK = 2.0
 
 
 class Diagnostics:
@@ -100,7 +98,7 @@ class Diagnostics:
         msg.header.stamp = self._node.get_clock().now().to_msg()
         self._pub.publish(msg)
 
-    def publish_final(self, timeout: float = FINAL_STATUS_ACK) -> None:
+    def publish_final(self, timeout: float) -> None:
         """Publish the final status and wait (up to ``timeout`` [s]) for its acknowledgement.
 
         A node goes away right after, and what its writer still held for a reader then is

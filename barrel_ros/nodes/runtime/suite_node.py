@@ -60,6 +60,7 @@ class SuiteNode(Node):
         self.peer_watch: PeerWatch | None = None
         #: Longest wait for the acknowledgement of the last messages at shutdown [s].
         self.flush_timeout = 3.0
+        self._flush_deadline: float | None = None  # (monotonic [s], set by flush_publishers)
         #: How long the node stays on the graph, publishing nothing, before it is destroyed [s].
         self.linger = 0.0
         self._diag: Diagnostics | None = None
@@ -90,17 +91,15 @@ class SuiteNode(Node):
             if not any(sub is p for p in polled):
                 yield sub
 
-    def create_polled_subscription(self, msg_type: type, topic: str, qos: Any,
-                                   event_callbacks: Any = None) -> Subscription:
+    def create_polled_subscription(self, msg_type: type, topic: str,
+                                   qos: Any) -> Subscription:
         """A raw subscription that no executor dispatches: read it with ``polled.take_all``.
 
         DDS still receives and queues its messages (up to the QoS depth), but no message wakes
         the node: a node that samples a stream at its own pace (the plant's tick, the recorder's
-        batches) saves a thread wake-up per message. Its ``event_callbacks``
-        (``rclpy.event_handler.SubscriptionEventCallbacks``) are dispatched as usual.
+        batches) saves a thread wake-up per message.
         """
-        sub = self.create_subscription(msg_type, topic, no_callback, qos, raw=True,
-                                       event_callbacks=event_callbacks)
+        sub = self.create_subscription(msg_type, topic, no_callback, qos, raw=True)
         self._polled = (*self._polled, sub)
         return sub
 
@@ -213,12 +212,22 @@ class SuiteNode(Node):
 
         So the last samples of a run reach the recorder before the node goes away.
         """
-        deadline = time.monotonic() + self.flush_timeout
+        deadline = self._flush_deadline = time.monotonic() + self.flush_timeout
         for _, pub in self.links.pubs if self.links is not None else []:
             left = deadline - time.monotonic()
             if left <= 0.0 or not pub.wait_for_all_acked(Duration(seconds=left)):
                 self.get_logger().warning(f'{pub.topic_name}: not every subscriber '
                                           'acknowledged the last messages')
+
+    def flush_time_left(self) -> float:
+        """What is left of :attr:`flush_timeout` after :meth:`flush_publishers` [s].
+
+        The final status's acknowledgement waits this long (at least 0.1 s): one bound for all
+        of a node's waits at shutdown, however many readers do not answer.
+        """
+        deadline = self._flush_deadline
+        left = self.flush_timeout if deadline is None else deadline - time.monotonic()
+        return max(0.1, left)
 
     def on_shutdown(self) -> None:
         """Called once, with the context still valid, before the node is destroyed."""
