@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from barrel_ros.bag.reader import read_bag, read_statuses
 from barrel_ros.core import contract
@@ -225,3 +226,15 @@ def test_a_recorder_hung_at_the_end_fails_the_run_and_says_its_bag_is_not_finali
     assert 'recorder did not stop on SIGINT and had to be ended' in out, out
     assert f'the bag {bag} was not finalised' in out, out
     assert not Path(f'{bag}.analysis').exists()  # no summary of a bag that is not one
+
+
+@pytest.mark.parametrize('value', ['0', '601', '1.5', 'x'])
+def test_a_stop_timeout_out_of_range_is_refused_before_anything_starts(
+        procs: Processes, tmp_path: Path, value: str) -> None:
+    bag = tmp_path / 'bag'
+    proc = launch(procs, '--stop-timeout', value, '--bag', str(bag))
+    assert proc.wait(timeout=30) == 2
+    out = procs.output('launch')
+    assert ('--stop-timeout must be a whole number of seconds in [1, 600], '
+            f"got '{value}'") in out, out
+    assert not Path(f'{bag}.logs').exists()
