@@ -206,20 +206,21 @@ def test_a_recorder_frozen_mid_run_records_every_sample_or_reports_exactly_what_
 
 def test_a_recorder_hung_at_the_end_fails_the_run_and_says_its_bag_is_not_finalised(
         procs: Processes, tmp_path: Path) -> None:
-    """A recorder that never stops (stopped with SIGSTOP and left so: what a deadlocked one
-    is) is ended after ``--stop-timeout`` and the launch exits 1 naming it and the unfinalised
-    bag; before, it exited 0 and printed the bag as if it were one."""
+    """A recorder that never stops (stopped with SIGSTOP in its drain at the run's end and left
+    so: what a deadlocked one is) is ended after ``--stop-timeout`` and the launch exits 1
+    naming it and the unfinalised bag; before, it exited 0 and printed the bag as if it were
+    one. (Stopped in its drain, after the other nodes have flushed to it: stopped earlier,
+    each of them would first wait out its 3 s flush bound.)"""
     bag = tmp_path / 'bag'
     logs = Path(f'{bag}.logs')
-    run = launch(procs, '--mode', 'realtime', '--duration', '2', '--bag', str(bag),
+    run = launch(procs, '--mode', 'realtime', '--duration', '1', '--bag', str(bag),
                  '--stop-timeout', '1')
 
-    def sampling() -> bool:
-        plant = logs / 'plant.log'
-        return run.poll() is not None or (plant.is_file() and 'sample 0' in plant.read_text())
+    def draining() -> bool:
+        log = logs / 'recorder.log'
+        return run.poll() is not None or (log.is_file() and 'stopping on' in log.read_text())
 
-    wait_for(sampling, 90, 'the plant to start the run')
-    time.sleep(0.5)
+    wait_for(draining, 90, "the recorder to be stopped at the run's end")
     os.kill(node_pid(logs, 'recorder'), signal.SIGSTOP)  # (the launch ends it: SIGKILL)
     assert run.wait(timeout=120) == 1, procs.output('launch')
     out = procs.output('launch')
