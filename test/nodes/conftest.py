@@ -164,6 +164,14 @@ def wait_for(condition: object, timeout: float, what: str) -> None:
         time.sleep(0.05)
 
 
+def wait_for_the_run(proc: subprocess.Popen[str], logs: Path, timeout: float = 90) -> None:
+    """Wait until the plant logged its sample 0 (the run began), or the launch ended (its
+    exit status is then the test's to check)."""
+    plant = logs / 'plant.log'
+    wait_for(lambda: proc.poll() is not None or (
+        plant.is_file() and 'sample 0' in plant.read_text()), timeout, 'the plant to start the run')
+
+
 PYTHON = sys.executable
 
 

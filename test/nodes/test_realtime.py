@@ -21,7 +21,7 @@ from barrel_ros.core import contract
 from barrel_ros.core.rig.params import RigParameters
 from barrel_ros.nodes.runtime.diagnostics import WARN
 
-from .conftest import Processes, launch, run_launch, wait_for
+from .conftest import Processes, launch, run_launch, wait_for, wait_for_the_run
 from .test_fail_safe import node_pid
 from .test_hil import match_in_order
 from .test_safety import diagnostics
@@ -154,12 +154,7 @@ def test_a_recorder_frozen_mid_run_records_every_sample_or_reports_exactly_what_
     samples = 3000
     run = launch(procs, '--mode', 'realtime', '--duration', str(samples // 500), '--bag',
                  str(bag), '--no-summary')
-
-    def sampling() -> bool:
-        plant = logs / 'plant.log'
-        return run.poll() is not None or (plant.is_file() and 'sample 0' in plant.read_text())
-
-    wait_for(sampling, 90, 'the plant to start the run')
+    wait_for_the_run(run, logs)
     start = time.monotonic()  # (the plant's sample 0 is at most a poll earlier)
     recorder = node_pid(logs, 'recorder')
     for delay, freeze in ((0.8, RECORDER_FREEZE), (0.3, RECORDER_STALL)):

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from .conftest import Processes, launch, processes_mentioning, wait_for
+from .conftest import Processes, launch, processes_mentioning, wait_for_the_run
 
 
 def _policies(logs: Path) -> dict[str, tuple[int, int]]:
@@ -79,12 +79,7 @@ def test_the_control_path_and_the_trajectory_run_under_sched_fifo_by_default_not
     bag = tmp_path / 'bag'
     logs = Path(f'{bag}.logs')
     proc = launch(procs, '--duration', '30', '--bag', str(bag), '--no-summary', *args)
-
-    def running() -> bool:
-        plant = logs / 'plant.log'
-        return proc.poll() is not None or (plant.is_file() and 'sample 0' in plant.read_text())
-
-    wait_for(running, 90, 'the run to start')
+    wait_for_the_run(proc, logs)
     assert _policies(logs) == want
     out = procs.output('launch')
     assert line in out, out

@@ -17,7 +17,7 @@ import pytest
 from barrel_ros.bag.reader import read_bag
 from barrel_ros.core import contract
 
-from .conftest import Processes, launch, processes_mentioning, wait_for
+from .conftest import Processes, launch, processes_mentioning, wait_for_the_run
 
 
 @pytest.mark.parametrize(('sig', 'status', 'to_group'), [
@@ -30,13 +30,7 @@ def test_signal_to_launch_script_stops_every_node_and_finalises_the_bag(
     bag = tmp_path / 'bag'
     logs = Path(f'{bag}.logs')
     proc = launch(procs, '--mode', 'realtime', '--duration', '120', '--bag', str(bag))
-
-    def running() -> bool:
-        plant_log = logs / 'plant.log'
-        return proc.poll() is not None or (
-            plant_log.is_file() and 'sample 0' in plant_log.read_text())
-
-    wait_for(running, 90, 'the plant to start the run')
+    wait_for_the_run(proc, logs)
     assert proc.poll() is None, procs.output('launch')
     nodes = processes_mentioning(str(logs))
     # the five nodes in four processes (by default the observer shares one with the

@@ -20,7 +20,14 @@ import pytest
 from barrel_ros.bag.reader import read_bag
 from barrel_ros.core import contract
 
-from .conftest import PYTHON, Processes, launch, processes_mentioning, run_launch, wait_for
+from .conftest import (
+    PYTHON,
+    Processes,
+    launch,
+    processes_mentioning,
+    run_launch,
+    wait_for_the_run,
+)
 from .test_faults import by_index
 
 STRAY = Path(__file__).with_name('stray_topics.py')
@@ -98,9 +105,7 @@ def test_a_signal_to_the_trajectory_is_not_reported_as_a_complete_run(
     # the trajectory in a process of its own (by default it shares the recorder's)
     proc = launch(procs, '--domain', ros_env['ROS_DOMAIN_ID'], '--trajectory', 'ptp',
                   '--duration', '8', '--bag', str(bag), '--no-summary', '--group', 'none')
-    plant_log = Path(f'{bag}.logs') / 'plant.log'
-    wait_for(lambda: proc.poll() is not None or (
-        plant_log.is_file() and 'sample 0' in plant_log.read_text()), 90, 'sample 0')
+    wait_for_the_run(proc, Path(f'{bag}.logs'))
     import time  # noqa: PLC0415
     time.sleep(1.0)
     pids = [p for p in processes_mentioning(str(bag))
@@ -130,9 +135,7 @@ def test_a_hangup_of_the_launch_script_stops_every_node_and_finalises_the_bag(
     bag = tmp_path / 'bag'
     proc = launch(procs, '--domain', ros_env['ROS_DOMAIN_ID'], '--trajectory', 'ptp',
                   '--duration', '4', '--bag', str(bag), '--no-summary')
-    plant_log = Path(f'{bag}.logs') / 'plant.log'
-    wait_for(lambda: proc.poll() is not None or (
-        plant_log.is_file() and 'sample 0' in plant_log.read_text()), 90, 'sample 0')
+    wait_for_the_run(proc, Path(f'{bag}.logs'))
     time.sleep(1.0)
     os.kill(proc.pid, signal.SIGHUP)
     proc.wait(timeout=30)
