@@ -99,6 +99,8 @@ def test_a_kernel_limit_below_the_receive_buffer_is_said_with_the_fix(tmp_path: 
     limit.write_text(f'{RECEIVE_BUFFER}\n')
     assert receive_buffer_note(limit) == ''
     assert receive_buffer_note(tmp_path / 'absent') == ''  # not Linux: nothing to say
+    limit.write_text('not a number\n')
+    assert receive_buffer_note(limit) == ''  # unreadable: nothing claimed, nothing crashes
 
 
 def test_shm_and_other_middlewares_are_left_as_they_are() -> None:
